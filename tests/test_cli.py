@@ -211,3 +211,14 @@ def test_shape_checks_the_scenario_robot_limits(tmp_path, capsys):
                  "--scenario", str(tight), "--out", str(tmp_path / "ref.csv")])
     err = capsys.readouterr().err
     assert code == 2 and "velocity of joint" in err and not (tmp_path / "ref.csv").exists()
+
+
+def test_industrial_controller_fields():
+    from preshape.exceptions import ScenarioError
+    from preshape.scenario import parse_controller
+
+    c = parse_controller("industrial:setpoint_delay=1:tau_max=600,200", 2)
+    assert c.setpoint_delay == 1 and np.allclose(c.tau_max, [600.0, 200.0])
+    assert parse_controller("industrial", 2).setpoint_delay == 0
+    with pytest.raises(ScenarioError, match="setpoint_delay.*got 2"):
+        parse_controller("industrial:setpoint_delay=2", 2)

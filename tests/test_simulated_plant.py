@@ -416,32 +416,66 @@ def test_input_validation_messages():
 
 
 # ------------------------------------------------------------------ industrial
-def test_industrial_controller_is_stable_and_lags_by_its_update_period():
-    from preshape.metrics import evaluate
+def test_industrial_setpoints_buffered_and_streamed_interpolate_a_ramp_exactly():
+    from preshape.plants.industrial import IndustrialController
 
-    robot = presets.adept_one()
-    ctrl = adept_controller(robot)
-    plant = SimulatedPlant(robot, ctrl, settle=0.4, record="true", warn=False)
+    T, n = 16e-3, 100
+    t = np.arange(n) * DT
+    y = np.column_stack([2.0 * t, -t + 0.3])
+    kw = dict(kp=[1.0, 1.0], ki=[0.0, 0.0], kd=[0.0, 0.0], kff=[0.0, 0.0], update_period=T)
+    r0, rd0 = IndustrialController(setpoint_delay=0, **kw)._setpoints(y)
+    last_knot = (n - 1) // 16 * 16
+    np.testing.assert_allclose(r0[:last_knot], y[:last_knot], atol=1e-12)   # a ramp is its polyline
+    np.testing.assert_allclose(rd0[:last_knot], [[2.0, -1.0]] * last_knot, atol=1e-9)
+    r1, _ = IndustrialController(setpoint_delay=1, **kw)._setpoints(y)
+    k = np.arange(16, n)
+    np.testing.assert_allclose(r1[k], y[k - 16], atol=1e-12)                 # one update behind
+    np.testing.assert_allclose(r1[:16], np.tile(y[0], (16, 1)))
+    h0, _ = IndustrialController(setpoint_delay=0, interpolation="hold", **kw)._setpoints(y)
+    h1, _ = IndustrialController(setpoint_delay=1, interpolation="hold", **kw)._setpoints(y)
+    np.testing.assert_allclose(h0[:16], np.tile(y[16], (16, 1)))          # the next setpoint
+    np.testing.assert_allclose(h1[:16], np.tile(y[0], (16, 1)))           # the latest one
+    with pytest.raises(InputError, match="setpoint_delay.*got 2"):
+        IndustrialController(setpoint_delay=2, **kw)
+    with pytest.raises(InputError, match="position_gain"):
+        adept_controller(position_gain=0.0)
+
+
+def _adept_motion(robot):
     T = 0.7
     t = np.arange(0.0, T + DT / 2, DT)
     s = t / T
     p = 10 * s**3 - 15 * s**4 + 6 * s**5
     a, b = np.array([0.25, -0.5]), np.array([0.5, 0.5])
-    pts = a + np.outer(p, b - a)
-    q = robot.inverse_kinematics(pts, elbow=1)
-    qd = np.gradient(q, DT, axis=0)
-    desired = Trajectory(t, q, qd)
-    run = plant.run(desired)
-    m = evaluate(run, desired, robot=robot)
-    # stable: settles on target (the integral works off the motor's Coulomb friction)
-    assert np.max(np.abs(run.q[-1] - q[-1])) < 0.01 * np.max(np.abs(m.error))
-    assert m.max_geometric_mm < 0.25 * m.max_tracking_mm  # mostly tangential
-    # a pure 16 ms delay of the desired motion gives a comparable tracking error
-    td = np.clip(run.t - ctrl.update_period, 0, None)
-    pdel = robot.forward_kinematics(np.stack([np.interp(td, t, q[:, j]) for j in range(2)], 1))
-    lag_mm = 1e3 * np.linalg.norm(pdel - robot.forward_kinematics(desired.sample(run.t).q),
-                                  axis=1).max()
-    assert 0.7 * lag_mm < m.max_tracking_mm < 2.5 * lag_mm
+    q = robot.inverse_kinematics(a + np.outer(p, b - a), elbow=1)
+    return Trajectory(t, q, np.gradient(q, DT, axis=0))
+
+
+def test_industrial_controller_is_stable_and_streaming_adds_its_update_period():
+    from preshape.metrics import evaluate
+
+    robot = presets.adept_one()
+    desired = _adept_motion(robot)
+    runs = {}
+    for delay in (0, 1):
+        ctrl = adept_controller(robot, setpoint_delay=delay)
+        runs[delay] = SimulatedPlant(robot, ctrl, settle=3.0, record="true", warn=False).run(desired)
+        e = evaluate(runs[delay], desired, robot=robot)
+        # stable: after the motion it comes to rest inside the stiction band of its position
+        # term (|kp e| <= motor Coulomb friction, which the slow integral then works off)
+        final = np.abs(runs[delay].q[-1] - desired.q[-1])
+        assert np.all(final <= 1.5 * ctrl.motor_coulomb / ctrl.kp)
+        assert np.max(final) < 0.05 * np.max(np.abs(e.error))
+    # streaming moves the servo reference by exactly one update: the streamed run is the
+    # buffered run of the reference delayed by 16 ms (held at the start)
+    T = 16e-3
+    t2 = np.arange(0.0, desired.t[-1] + T + DT / 2, DT)
+    td = np.clip(t2 - T, 0, None)
+    late = Trajectory(t2, np.column_stack([np.interp(td, desired.t, desired.q[:, j]) for j in range(2)]),
+                      np.column_stack([np.interp(td, desired.t, desired.qd[:, j]) for j in range(2)]))
+    ctrl0 = adept_controller(robot, setpoint_delay=0)
+    ref = SimulatedPlant(robot, ctrl0, settle=3.0 - T, record="true", warn=False).run(late)
+    np.testing.assert_allclose(ref.q, runs[1].q, atol=1e-9)
 
 
 def test_planar_kernel_equals_generic_path_with_coulomb_friction():

@@ -471,7 +471,10 @@ def build_controller(f: _Fields, n: int, dt_default: float):
     else:
         from .plants.industrial import adept_controller
 
-        ctrl = adept_controller()
+        delay = f.num("setpoint_delay", 0, integer=True)
+        if delay not in (0, 1):
+            f.fail("setpoint_delay", f"expected 0 (buffered) or 1 (streamed), got {delay}")
+        ctrl = adept_controller(setpoint_delay=delay, tau_max=f.vec("tau_max", n, positive=True))
     f.check_unknown()
     return ctrl
 

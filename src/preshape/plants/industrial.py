@@ -5,12 +5,19 @@ every 16 ms (PAPER.md §5). This model gives the simulated plant a realistic str
 that is *not* the PD assumed by preshaping:
 
 * **Setpoint interpolation.** The host's reference is read every ``update_period``
-  (16 ms) and interpolated at the servo rate (``dt``, 1 ms). Linear interpolation needs
-  the next setpoint, so it runs one update behind: for ``t`` in
-  ``[m T, (m + 1) T)`` the servo reference is
-  ``r(t) = S_{m-1} + (S_m - S_{m-1}) (t - m T) / T`` with ``S_m = y(m T)`` and
-  ``S_{-1} = S_0`` (``interpolation="hold"``: ``r(t) = S_m``). The velocity
-  feed-forward uses the interpolation slope ``(S_m - S_{m-1}) / T``.
+  (16 ms) as setpoints ``S_m = y(m T)`` and interpolated linearly at the servo rate
+  (``dt``, 1 ms). ``setpoint_delay`` says where the servo is in that sequence:
+
+  - ``0`` (*buffered*): the trajectory was sent before the motion and the servo moves
+    toward the next setpoint, ``r(t) = S_m + (S_{m+1} - S_m) (t - m T) / T`` for ``t``
+    in ``[m T, (m + 1) T)`` — the reference becomes the 16 ms polyline of ``y``;
+  - ``1`` (*streamed*): each setpoint arrives at its own time, so linear interpolation
+    runs one update behind, ``r(t) = S_{m-1} + (S_m - S_{m-1}) (t - m T) / T`` with
+    ``S_{-1} = S_0`` — the polyline delayed by ``T``.
+
+  The last setpoint is held. ``interpolation="hold"`` uses ``r(t) = S_{m + 1 -
+  setpoint_delay}`` instead (a staircase). The velocity feed-forward uses the slope of
+  the current interpolation segment.
 * **Servo law** (every ``dt``, zero-order hold), per joint, in joint-side SI units::
 
       e_k   = r_k - q_k
@@ -61,6 +68,9 @@ class IndustrialController:
         Period at which the reference is read, s (a multiple of ``dt``).
     interpolation : {"linear", "hold"}
         Setpoint interpolation between updates.
+    setpoint_delay : {0, 1}
+        Updates by which the interpolation runs behind the setpoints: 0 buffered (the
+        servo moves toward the next setpoint), 1 streamed (toward the latest one).
     gear_ratio : array_like, shape (n_joints,)
         Motor turns per joint turn.
     rotor_inertia : array_like, shape (n_joints,)
@@ -79,6 +89,7 @@ class IndustrialController:
     dt: float = 1e-3
     update_period: float = 16e-3
     interpolation: str = "linear"
+    setpoint_delay: int = 1
     gear_ratio: np.ndarray | float = 1.0
     rotor_inertia: np.ndarray | float = 0.0
     motor_coulomb: np.ndarray | float = 0.0
@@ -107,6 +118,9 @@ class IndustrialController:
         if self.interpolation not in ("linear", "hold"):
             raise InputError(f"controller.interpolation: expected 'linear' or 'hold', "
                              f"got {self.interpolation!r}")
+        if self.setpoint_delay not in (0, 1) or isinstance(self.setpoint_delay, bool):
+            raise InputError(f"controller.setpoint_delay: expected 0 (buffered) or 1 (streamed) "
+                             f"updates, got {self.setpoint_delay!r}")
 
     @property
     def n_joints(self) -> int:
@@ -141,60 +155,62 @@ class IndustrialController:
             Interpolated servo reference (rad) and its slope (rad/s).
         """
         m_per = int(round(self.update_period / self.dt))
+        last = y.shape[0] - 1
         k = np.arange(y.shape[0])
-        m = k // m_per
-        s_now = y[np.minimum(m * m_per, y.shape[0] - 1)]
-        s_prev = y[np.minimum(np.maximum(m - 1, 0) * m_per, y.shape[0] - 1)]
-        slope = (s_now - s_prev) / self.update_period
+        m = k // m_per + (1 - self.setpoint_delay)      # index of the setpoint moved toward
+        s_next = y[np.minimum(m * m_per, last)]
+        s_from = y[np.minimum(np.maximum(m - 1, 0) * m_per, last)]
+        slope = (s_next - s_from) / self.update_period
         if self.interpolation == "hold":
-            return s_now.copy(), slope
-        frac = ((k - m * m_per) / m_per)[:, None]
-        return s_prev + (s_now - s_prev) * frac, slope
+            return s_next.copy(), slope
+        frac = ((k % m_per) / m_per)[:, None]
+        return s_from + (s_next - s_from) * frac, slope
 
 
-def adept_controller(robot=None, *, bandwidth: float = 10.0, damping: float = 1.0,
-                     dt: float = 1e-3, update_period: float = 16e-3,
-                     tau_max=None) -> IndustrialController:
-    """The black-box controller of the AdeptOne example, tuned for ``robot``.
+def adept_controller(robot=None, *, velocity_gain=200.0, position_gain: float = 2.0,
+                     integral_rate: float = 1.0, setpoint_delay: int = 0, dt: float = 1e-3,
+                     update_period: float = 16e-3, tau_max=None) -> IndustrialController:
+    """The black-box controller of the AdeptOne example: a velocity-dominated PID.
 
-    The AdeptOne's first two joints are direct drives (gear ratio 1; the rotor inertias
-    are part of :func:`preshape.robots.presets.adept_one`). Gains are placed per joint
-    on the joint's largest inertia (the diagonal of ``M`` with the arm stretched): a PID
-    with closed-loop natural frequency ``bandwidth`` Hz, damping ``damping`` and the
-    integral pole at a fifth of the natural frequency, a 1 ms derivative filter, and a
-    velocity feed-forward equal to the motor viscous friction (joint 1: 2 N·m +
-    1 N·m·s/rad, joint 2: 1 N·m + 0.3 N·m·s/rad). The amplifier is not limited by
-    default (the paper reports no saturation, and the preset's torque limits are
-    assumptions): the linear setpoint interpolation makes the derivative term kick at
-    every 16 ms update, and clipping those kicks at the preset's 300 / 100 N·m turns a
-    2 mm geometric error into tens of mm at the stop. Pass ``tau_max`` to limit it.
+    Per joint, ``kd = velocity_gain`` (the servo acts mainly on the velocity error
+    ``d(r - q)/dt``, filtered at 1 ms), ``kp = kd · position_gain``, ``ki = kp ·
+    integral_rate``, and a velocity feed-forward equal to the motor viscous friction
+    (direct-drive motors, gear ratio 1; motor friction joint 1: 2 N·m + 1 N·m·s/rad,
+    joint 2: 1 N·m + 0.3 N·m·s/rad; the rotor inertias are part of
+    :func:`preshape.robots.presets.adept_one`). The setpoints are buffered (the paper's
+    host sent the trajectory before the motion) and interpolated toward the next one.
 
-    On the AdeptOne path from (0.25, -0.5) to (0.5, 0.5) m, time-optimal at the preset's
-    torque limits (0.323 s), the run without preshaping has a tracking error of 87.1 mm
-    max, 40.7 mm mean, mostly along the path (the 16 ms update delay, equal on both
-    joints), and a geometric error of 8.4 mm max, 2.9 mm mean (paper: 86.9 mm, about
-    2 mm). A derivative on the measured velocity instead (no velocity feed-forward)
-    would give each joint its own velocity lag and a geometric error near 100 mm,
-    unlike the paper's robot.
+    Why this structure (measured, docs/robots.md): the paper calls the AdeptOne's error
+    "a significant delay" of "the joint controller" that a PD model preshaped away by
+    95 %, with learned Kv of 203 and 198 N·m·s/rad on the two joints and small Kp. A PD
+    inverse leads the reference by ``∫u dt / Kv``, the joint's momentum over Kv, so it
+    removes an error that *is* momentum over a velocity gain: a velocity servo of gain
+    about 200 N·m·s/rad. A transport delay it cannot remove: with the setpoints
+    streamed one update behind (``setpoint_delay=1``) no PD gains reach below 40 % of
+    the error without preshaping. The default gains follow Table 3 (``velocity_gain``
+    200, both joints) and one calibrated scalar (``position_gain`` 2 1/s, so that the
+    time-optimal run along :func:`preshape.paths.adept_path` without preshaping has the
+    paper's 86.9 mm maximum tracking error: 88.2 mm here). The price of a decentralized
+    velocity servo is a geometric error of tens of mm without preshaping (63.7 mm max,
+    24.5 mm mean: joint 2's momentum is half joint 1's coupling), where the paper reports
+    about 2 mm; docs/robots.md discusses this.
 
-    What preshaping can do against this controller is bounded by the update delay: the
-    reference would have to anticipate every switch of the time-optimal torques by
-    16 ms, which no causal controller model can (its inverse is a causal filter of the
-    nominal torques). On that trajectory, learned position-servo gains reach 13.9 mm
-    max (16 %), and even 25 iterations of learning control on the measured errors (free
-    to anticipate) stay at 12.5 to 13 mm (the first 16 ms and the servo's own transients
-    at the switches); learned PD gains stay near 81 mm (93 %), since a PD inverse leads the
-    reference only through ``∫u dt / Kv`` (the joint momentum), and joint 2's momentum
-    is as much joint 1's coupling as its own motion.
+    The amplifier is not limited by default (the paper reports no saturation, and the
+    preset's torque limits are assumptions); pass ``tau_max`` to limit it.
 
     Parameters
     ----------
     robot : Robot, optional
-        Default :func:`preshape.robots.presets.adept_one`.
-    bandwidth : float
-        Closed-loop natural frequency, Hz.
-    damping : float
-        Closed-loop damping ratio.
+        Gives the joint count. Default :func:`preshape.robots.presets.adept_one`.
+    velocity_gain : float or array_like, shape (n_joints,)
+        ``kd``, N·m·s/rad.
+    position_gain : float
+        ``kp / kd``, 1/s.
+    integral_rate : float
+        ``ki / kp``, 1/s.
+    setpoint_delay : {0, 1}
+        0 buffered setpoints, 1 streamed (one update behind); see
+        :class:`IndustrialController`.
     dt, update_period : float
         Servo and setpoint periods, s.
     tau_max : array_like, shape (n_joints,), optional
@@ -205,16 +221,16 @@ def adept_controller(robot=None, *, bandwidth: float = 10.0, damping: float = 1.
 
         robot = adept_one()
     n = robot.n_joints
+    if not (np.isfinite(position_gain) and position_gain > 0):
+        raise InputError(f"adept_controller.position_gain: must be > 0 1/s, got {position_gain}")
+    if not (np.isfinite(integral_rate) and integral_rate >= 0):
+        raise InputError(f"adept_controller.integral_rate: must be >= 0 1/s, got {integral_rate}")
     coulomb = np.array([2.0, 1.0] + [1.0] * (n - 2))[:n]
     viscous = np.array([1.0, 0.3] + [0.3] * (n - 2))[:n]
-    inertia = np.diag(robot.mass_matrix(np.zeros(n))[0])
-    wn = 2 * np.pi * bandwidth
-    wi = wn / 5.0
-    # (s^2 + 2 z wn s + wn^2)(s + wi) = s^3 + (2 z wn + wi) s^2 + (wn^2 + 2 z wn wi) s + wn^2 wi
-    kd = inertia * (2 * damping * wn + wi) - viscous
-    kp = inertia * (wn**2 + 2 * damping * wn * wi)
-    ki = inertia * wn**2 * wi
-    return IndustrialController(kp=kp, ki=ki, kd=np.maximum(kd, 0.0), kff=viscous,
+    kd = per_joint("adept_controller.velocity_gain", velocity_gain, n, positive=True)
+    kp = kd * position_gain
+    return IndustrialController(kp=kp, ki=kp * integral_rate, kd=kd, kff=viscous,
                                 derivative_filter=1e-3, dt=dt, update_period=update_period,
-                                gear_ratio=1.0, rotor_inertia=0.0, motor_coulomb=coulomb,
+                                setpoint_delay=setpoint_delay, gear_ratio=1.0,
+                                rotor_inertia=0.0, motor_coulomb=coulomb,
                                 motor_viscous=viscous, tau_max=tau_max)
