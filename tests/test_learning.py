@@ -660,3 +660,37 @@ def test_partly_preshaped_reference_keeps_its_tail():
     assert part.t[-1] == full.t[-1] > desired.t[-1]
     np.testing.assert_array_equal(part.q[:, 0], full.q[:, 0])
     np.testing.assert_allclose(part.q[:, 1], desired.sample(part.t).q[:, 1])
+
+
+# ------------------------------------------------------------------ AdeptOne (PAPER.md §5)
+@pytest.mark.parametrize("delay", [0, 1])
+def test_adept_learned_pd_meets_the_papers_reduction_only_without_a_transport_delay(delay):
+    """The demo's AdeptOne case: the black-box controller of ``adept_controller`` on the
+    time-optimal line. Buffered setpoints: the learned PD cuts the max tracking error to
+    at most 5 % (the paper's -95 %). Streamed one update behind (a 16 ms transport delay),
+    no PD gains can: at least 20 % remains, and learning still never makes it worse."""
+    from preshape import paths, timeopt
+    from preshape.metrics import evaluate
+    from preshape.plants.industrial import adept_controller
+    from preshape.plants.simulated import SimulatedPlant
+    from preshape.robots import presets
+
+    robot, path = presets.adept_one(), paths.adept_path()
+    desired = timeopt.solve(robot, path, n_grid=400, friction=False).trajectory(DT / 10)
+    ctrl = adept_controller(robot, setpoint_delay=delay, tau_max=2 * robot.limits.tau_max)
+    plant = SimulatedPlant(robot, ctrl, settle=0.2, warn=False)
+    base = plant.run(desired)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PreshapeWarning)
+        res = learn(plant, desired, ctl.PD(kp=np.ones(2), kv=np.ones(2), dt=DT), initial="from_run",
+                    budget=10, baseline=base, progress=False)
+    m0 = evaluate(base, desired, robot=robot, path=path)
+    m = evaluate(plant.run(res.reference(desired)), desired, robot=robot, path=path)
+    ratio = m.max_tracking_mm / m0.max_tracking_mm
+    assert 60.0 < m0.max_tracking_mm < 200.0          # the paper's order: 86.9 mm
+    assert np.all(res.cost <= res.cost_baseline)
+    if delay == 0:
+        assert ratio <= 0.05
+        assert not np.any(res.fell_back)
+    else:
+        assert 0.2 < ratio < 1.0

@@ -1,10 +1,14 @@
-"""Check a demo output directory: files present, results.json keys, report tables."""
+"""Check a demo output directory: files present, results.json keys, report tables, and the
+targets of the demo issue (OPT/FRIC at most 5 % of NO PS mean tracking and 8 % of mean
+geometric error, the paper's ordering of the DDA cases, AdeptOne learned PD at most 5 % of
+NO PS max tracking)."""
 
 import json
 import sys
 from pathlib import Path
 
 CASES = ["dda_no_ps", "dda_ps", "dda_opt", "dda_ps_fric", "dda_opt_fric", "adept_no_ps", "adept_opt"]
+ORDER = ["dda_no_ps", "dda_ps", "dda_opt", "dda_ps_fric", "dda_opt_fric"]
 KEYS = ["mean_tracking_mm", "max_tracking_mm", "mean_geometric_mm", "max_geometric_mm", "trials"]
 
 
@@ -20,6 +24,8 @@ def main(out: str) -> int:
             v = res["cases"][c].get(k)
             if not isinstance(v, (int, float)):
                 problems.append(f"results.json: cases.{c}.{k} missing or not a number: {v!r}")
+    if not problems:
+        problems += targets(res["cases"])
     report = (d / "report.md").read_text()
     for word in ("NO PS", "OPT/FRIC", "AdeptOne", "paper"):
         if word not in report:
@@ -31,6 +37,29 @@ def main(out: str) -> int:
         print("check_demo:", p)
     print(f"check_demo: {len(CASES)} cases, {len(pngs)} figures, {len(problems)} problems")
     return 1 if problems else 0
+
+
+def targets(cases: dict) -> list[str]:
+    """The issue's targets; prints each ratio, returns the misses."""
+    out = []
+
+    def ratio(case, base, key, limit):
+        r = cases[case][key] / cases[base][key]
+        print(f"check_demo: {case}/{base} {key} = {100 * r:.2f} % (target <= {100 * limit:.0f} %)")
+        if not r <= limit:
+            out.append(f"target missed: {case} {key} is {100 * r:.2f} % of {base}")
+
+    ratio("dda_opt_fric", "dda_no_ps", "mean_tracking_mm", 0.05)
+    ratio("dda_opt_fric", "dda_no_ps", "mean_geometric_mm", 0.08)
+    ratio("adept_opt", "adept_no_ps", "max_tracking_mm", 0.05)
+    for key in ("mean_tracking_mm", "mean_geometric_mm"):
+        v = [cases[c][key] for c in ORDER]
+        ok = v[0] > v[1] > v[2] > v[3] >= v[4]
+        print(f"check_demo: ordering NO PS > PS > OPT > PS/FRIC >= OPT/FRIC by {key}: "
+              f"{' '.join(f'{x:.4g}' for x in v)} {'holds' if ok else 'FAILS'}")
+        if not ok:
+            out.append(f"target missed: ordering by {key}")
+    return out
 
 
 if __name__ == "__main__":

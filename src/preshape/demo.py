@@ -7,9 +7,12 @@ Cases (keys of ``results.json``):
   actuators: ``dda_no_ps``, ``dda_ps`` (nominal gains), ``dda_opt`` (learned from the
   paper's initial guess Kp = 0.085, Kv = 0.006 without reading the true gains),
   ``dda_ps_fric``, ``dda_opt_fric``;
-* AdeptOne with a black-box industrial controller and a 16 ms reference interval:
-  ``adept_no_ps``, ``adept_opt`` (learned PD gains, the paper's assumption), and
-  ``adept_opt_servo`` (beyond the paper: the position-servo structure, learned);
+* AdeptOne with a black-box industrial controller (a velocity-dominated PID, 16 ms
+  buffered setpoints, amplifiers at twice the planned torques):
+  ``adept_no_ps``, ``adept_opt`` (learned PD gains, the paper's assumption), and,
+  beyond the paper, ``adept_streamed_no_ps`` / ``adept_streamed_opt``: the same
+  controller with the setpoints streamed one update behind (a 16 ms transport delay,
+  which a PD model cannot preshape away);
 * beyond the paper: ``dda_ident`` (identification from one run + refinement) and
   ``dda_transfer`` (parameters learned on the demo path reused on a second path, next
   to ``dda_b_opt``, learning on that path directly).
@@ -29,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics, paths, preshaping, timeopt
-from .controllers import PD, DDACascade, PositionServo
+from .controllers import PD, DDACascade
 from .learning import cost_map, learn, transfer
 from .identification import identify
 from .plants.industrial import adept_controller
@@ -310,23 +313,21 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
     say(f"AdeptOne: time-optimal trajectory along the {apath.length:.3f} m line")
     aplan = timeopt.solve(adept, apath, n_grid=cfg.n_grid, friction=False)
     adesired = aplan.trajectory(cfg.dt / OVERSAMPLE)
-    aplant = SimulatedPlant(adept, adept_controller(adept), settle=0.2, warn=False)
-    say("AdeptOne: no preshaping")
-    runs["adept_no_ps"] = abase = aplant.run(adesired)
-    cases["adept_no_ps"] = _case(abase, adesired, adept, apath, trials=1)
-    say(f"AdeptOne: PD gains learned from runs (black-box controller, budget {cfg.budget})")
+    amp = 2.0 * adept.limits.tau_max   # amplifier peak: headroom above the plan, like the DDA's
     atemplate = PD(kp=np.ones(2), kv=np.ones(2), dt=cfg.dt)
-    ares = learn(
-        aplant, adesired, atemplate, initial="from_run", budget=cfg.budget, baseline=abase, progress=True
-    )
-    runs["adept_opt"], cases["adept_opt"] = _learned_case(ares, aplant, adesired, adept, apath)
-
-    say("AdeptOne (beyond the paper): the position-servo structure, learned from runs")
-    stemplate = PositionServo(kp=np.ones(2), kv=np.ones(2), dt=cfg.dt)
-    sres = learn(
-        aplant, adesired, stemplate, initial="from_run", budget=cfg.budget, baseline=abase, progress=True
-    )
-    runs["adept_opt_servo"], cases["adept_opt_servo"] = _learned_case(sres, aplant, adesired, adept, apath)
+    ares = {}
+    for key, delay, what in (("adept", 0, "buffered setpoints"),
+                             ("adept_streamed", 1, "beyond the paper: setpoints streamed one update behind")):
+        aplant = SimulatedPlant(adept, adept_controller(adept, setpoint_delay=delay, tau_max=amp),
+                                settle=0.2, warn=False)
+        say(f"AdeptOne ({what}): no preshaping")
+        runs[f"{key}_no_ps"] = abase = aplant.run(adesired)
+        cases[f"{key}_no_ps"] = _case(abase, adesired, adept, apath, trials=1)
+        say(f"AdeptOne ({what}): PD gains learned from runs (black-box controller, budget {cfg.budget})")
+        ares[key] = learn(
+            aplant, adesired, atemplate, initial="from_run", budget=cfg.budget, baseline=abase, progress=True
+        )
+        runs[f"{key}_opt"], cases[f"{key}_opt"] = _learned_case(ares[key], aplant, adesired, adept, apath)
 
     results = {
         "config": {"quick": cfg.quick, "n_grid": cfg.n_grid, "budget": cfg.budget, "dt": cfg.dt},
@@ -337,7 +338,8 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
                 np.max(np.linalg.norm(robot.tool_velocity(desired.q, desired.qd), axis=1))
             ),
         },
-        "adept": {"duration_s": aplan.duration, "path_length_m": apath.length},
+        "adept": {"duration_s": aplan.duration, "path_length_m": apath.length,
+                  "amplifier_limit_nm": amp.tolist()},
         "cases": cases,
         "paper": PAPER,
         "paper_table2": PAPER_TABLE2,
@@ -345,7 +347,8 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
         "transfer_ratio": tr.total_ratio,
         "learning": {
             k: v.to_dict()
-            for k, v in {**learned, "dda_ident": res_id, "adept_opt": ares, "adept_opt_servo": sres}.items()
+            for k, v in {**learned, "dda_ident": res_id, "adept_opt": ares["adept"],
+                                 "adept_streamed_opt": ares["adept_streamed"]}.items()
         },
     }
     atomic_write_text(out / "results.json", json.dumps(results, indent=1, default=_json))
@@ -360,7 +363,7 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
         adept=adept,
         apath=apath,
         adesired=adesired,
-        ares=ares,
+        ares=ares["adept"],
         nominal=nominal,
         results=results,
     )

@@ -21,7 +21,8 @@ LABELS = {
     "dda_b_opt": "path B: OPT/FRIC learned on B",
     "adept_no_ps": "NO PS",
     "adept_opt": "OPT (learned PD)",
-    "adept_opt_servo": "OPT (learned position servo, beyond)",
+    "adept_streamed_no_ps": "streamed setpoints: NO PS (beyond)",
+    "adept_streamed_opt": "streamed setpoints: OPT (learned PD, beyond)",
 }
 DDA_CASES = ["dda_no_ps", "dda_ps", "dda_opt", "dda_ps_fric", "dda_opt_fric"]
 FIGURES = {
@@ -312,49 +313,59 @@ def report_md(results: dict) -> str:
         "",
     ]
     an, ao = cases["adept_no_ps"], cases["adept_opt"]
+    sn, so = cases["adept_streamed_no_ps"], cases["adept_streamed_opt"]
     pa, pb = paper["adept_no_ps"], paper["adept_opt"]
+    amp = results["adept"]["amplifier_limit_nm"]
     lines += [
         "## AdeptOne with a black-box controller",
         "",
         f"Straight line from (0.25, -0.5) to (0.5, 0.5) m ({results['adept']['path_length_m']:.3f} m), "
-        f"time-optimal {results['adept']['duration_s']:.3f} s; the controller takes the reference every "
-        "16 ms and its structure (interpolating PID with feed-forward, direct-drive motors with "
-        "friction) is hidden from preshape, which assumes a PD per joint.",
+        f"time-optimal {results['adept']['duration_s']:.3f} s at the preset's 300 / 100 N·m. The controller "
+        "(hidden from preshape, which assumes a PD per joint) is a PID dominated by its velocity term "
+        "(200 N·m·s/rad, 1 ms derivative filter, position term 2 1/s, slow integral, velocity "
+        "feed-forward), direct-drive motors with friction, amplifiers limited at "
+        f"{amp[0]:.0f} / {amp[1]:.0f} N·m, and the reference taken as setpoints every 16 ms, buffered "
+        "(the host sent the trajectory first) and interpolated linearly at 1 ms "
+        "(`preshape.plants.industrial`; why this model: docs/robots.md).",
         "",
         "| case | tracking max [mm] | tracking mean [mm] | geometric max [mm] | geometric mean [mm] "
         "| % of NO PS (tracking max) | trials | paper tracking max | paper geometric |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for c, p in (("adept_no_ps", pa), ("adept_opt", pb), ("adept_opt_servo", {})):
+    for c, p, ref in (("adept_no_ps", pa, an), ("adept_opt", pb, an),
+                      ("adept_streamed_no_ps", {}, sn), ("adept_streamed_opt", {}, sn)):
         m = cases[c]
         lines.append(
             f"| {LABELS[c]} | {_fmt(m['max_tracking_mm'])} | {_fmt(m['mean_tracking_mm'])} | "
             f"{_fmt(m['max_geometric_mm'])} | {_fmt(m['mean_geometric_mm'])} | "
-            f"{_pct(m['max_tracking_mm'], an['max_tracking_mm'])} | {m['trials']} | "
-            f"{_fmt(p.get('max_tracking_mm'), 2)} | {'about 2' if c == 'adept_opt' else '–'} |"
+            f"{_pct(m['max_tracking_mm'], ref['max_tracking_mm'])} | {m['trials']} | "
+            f"{_fmt(p.get('max_tracking_mm'), 2)} | {'about 2 (see below)' if c == 'adept_opt' else '–'} |"
         )
     t3 = results["paper_table3"]
-    aos = cases["adept_opt_servo"]
+    ratio = ao["max_tracking_mm"] / an["max_tracking_mm"]
     lines += [
         "",
-        "Not reproduced: the paper's −95 % with a learned PD. In this simulation the 16 ms update "
-        "delay cannot be preshaped away at the time-optimal torque switches — a reference shifted "
-        "exactly 16 ms ahead still leaves about 12 mm, and learning control on the measured errors "
-        "stays near 12.5 mm (14 %). A PD model leads the reference only by momentum / Kv: on "
-        "joint 1 that is a 16–23 ms lead (the learned Kp, Kv come out close to Table 3's), on "
-        "joint 2 half of the momentum is coupling from joint 1, so no PD gains undo its delay. "
-        "The position-servo structure (z = (u + Kv xd)/Kp) leads by velocity directly and gets "
-        "near that floor.",
+        f"Learned PD: maximum tracking error {100 * ratio:.1f} % of no preshaping "
+        f"({'meets' if ratio <= 0.05 else 'misses'} the paper's −95 %), in {ao['trials']} plant runs. "
+        "A PD model leads the reference by ∫u dt / Kv, each joint's momentum over Kv, so it removes "
+        "an error that is momentum over a velocity gain (this controller's 200 N·m·s/rad; learned Kv "
+        f"{ao['kv'][0]:.4g} and {ao['kv'][1]:.4g}, Table 3: 203.47 and 197.95). "
+        "It cannot remove a transport delay: with the same controller taking the setpoints streamed one "
+        f"update behind, the learned PD leaves {_pct(so['max_tracking_mm'], sn['max_tracking_mm'])} of "
+        "that case's error. The paper's \"geometric error on the order of 2 mm\" follows its 4.25 mm "
+        f"result; read as the preshaped run it compares with our {_fmt(ao['max_geometric_mm'])} mm max, "
+        f"{_fmt(ao['mean_geometric_mm'])} mm mean; read as the run without preshaping ours is far larger "
+        f"({_fmt(an['max_geometric_mm'])} mm max: joint 2's momentum is half coupling from joint 1; "
+        "docs/robots.md).",
         "",
-        "| joint | learned PD Kp [N·m/rad] | PD Kv [N·m·s/rad] | PD preshaped | learned servo Kp "
-        "| servo Kv | paper Table 3 Kp | paper Table 3 Kv |",
-        "|---|---|---|---|---|---|---|---|",
+        "| joint | learned PD Kp [N·m/rad] | PD Kv [N·m·s/rad] | PD preshaped | paper Table 3 Kp "
+        "| paper Table 3 Kv |",
+        "|---|---|---|---|---|---|",
     ]
     for j in range(2):
         lines.append(
             f"| {j + 1} | {ao['kp'][j]:.4g} | {ao['kv'][j]:.4g} | "
-            f"{'no (fell back)' if ao['fell_back'][j] else 'yes'} | {aos['kp'][j]:.4g} | "
-            f"{aos['kv'][j]:.4g} | {t3['kp'][j]} | {t3['kv'][j]} |"
+            f"{'no (fell back)' if ao['fell_back'][j] else 'yes'} | {t3['kp'][j]} | {t3['kv'][j]} |"
         )
     lines += [
         "",
@@ -413,7 +424,7 @@ def write(out: Path, data: dict) -> None:
             {
                 "NO PS": runs["adept_no_ps"],
                 "OPT (PD)": runs["adept_opt"],
-                "OPT (servo)": runs["adept_opt_servo"],
+                "preshaped reference (PD)": data["ares"].reference(data["adesired"]),
             },
             "AdeptOne: nominal and actual speed (Fig. 11)",
         ),
