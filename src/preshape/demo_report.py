@@ -326,11 +326,13 @@ def report_md(results: dict) -> str:
         "feed-forward), direct-drive motors with friction, amplifiers limited at "
         f"{amp[0]:.0f} / {amp[1]:.0f} N·m, and the reference taken as setpoints every 16 ms, buffered "
         "(the host sent the trajectory first) and interpolated linearly at 1 ms "
-        "(`preshape.plants.industrial`; why this model: docs/robots.md).",
+        "(`preshape.plants.industrial`; why this model: docs/robots.md). No encoder is modelled "
+        "(the paper gives none for the AdeptOne), so joint errors are in rad only.",
         "",
         "| case | tracking max [mm] | tracking mean [mm] | geometric max [mm] | geometric mean [mm] "
-        "| % of NO PS (tracking max) | trials | paper tracking max | paper geometric |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| % of NO PS (tracking max) | joint mean error [rad] | trials | paper tracking max "
+        "| paper geometric |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c, p, ref in (("adept_no_ps", pa, an), ("adept_opt", pb, an),
                       ("adept_streamed_no_ps", {}, sn), ("adept_streamed_opt", {}, sn)):
@@ -338,7 +340,8 @@ def report_md(results: dict) -> str:
         lines.append(
             f"| {LABELS[c]} | {_fmt(m['max_tracking_mm'])} | {_fmt(m['mean_tracking_mm'])} | "
             f"{_fmt(m['max_geometric_mm'])} | {_fmt(m['mean_geometric_mm'])} | "
-            f"{_pct(m['max_tracking_mm'], ref['max_tracking_mm'])} | {m['trials']} | "
+            f"{_pct(m['max_tracking_mm'], ref['max_tracking_mm'])} | "
+            f"{', '.join(f'{v:.2e}' for v in m.get('joint_mean_rad', []))} | {m['trials']} | "
             f"{_fmt(p.get('max_tracking_mm'), 2)} | {'about 2 (see below)' if c == 'adept_opt' else '–'} |"
         )
     t3 = results["paper_table3"]
