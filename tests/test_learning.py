@@ -663,21 +663,22 @@ def test_partly_preshaped_reference_keeps_its_tail():
 
 
 # ------------------------------------------------------------------ AdeptOne (PAPER.md §5)
-@pytest.mark.parametrize("delay", [0, 1])
-def test_adept_learned_pd_meets_the_papers_reduction_only_without_a_transport_delay(delay):
-    """The demo's AdeptOne case: the black-box controller of ``adept_controller`` on the
-    time-optimal line. Buffered setpoints: the learned PD cuts the max tracking error to
-    at most 5 % (the paper's -95 %). Streamed one update behind (a 16 ms transport delay),
-    no PD gains can: at least 20 % remains, and learning still never makes it worse."""
+@pytest.mark.parametrize("model", ["velocity_buffered", "stiff_streamed"])
+def test_adept_learned_pd_meets_the_papers_reduction_only_without_a_transport_delay(model):
+    """The demo's AdeptOne cases on the time-optimal line. The demo's black box (a
+    velocity-dominated PID, buffered setpoints): the learned PD cuts the max tracking error
+    to at most 5 % (the paper's -95 %). The stiff PID with streamed setpoints (a 16 ms
+    transport delay): the learned PD does not get near 5 %, and never ends worse."""
     from preshape import paths, timeopt
     from preshape.metrics import evaluate
-    from preshape.plants.industrial import adept_controller
+    from preshape.plants.industrial import adept_controller, adept_stiff_controller
     from preshape.plants.simulated import SimulatedPlant
     from preshape.robots import presets
 
     robot, path = presets.adept_one(), paths.adept_path()
     desired = timeopt.solve(robot, path, n_grid=400, friction=False).trajectory(DT / 10)
-    ctrl = adept_controller(robot, setpoint_delay=delay, tau_max=2 * robot.limits.tau_max)
+    ctrl = (adept_controller(robot, tau_max=2 * robot.limits.tau_max) if model == "velocity_buffered"
+            else adept_stiff_controller(robot))
     plant = SimulatedPlant(robot, ctrl, settle=0.2, warn=False)
     base = plant.run(desired)
     with warnings.catch_warnings():
@@ -687,10 +688,10 @@ def test_adept_learned_pd_meets_the_papers_reduction_only_without_a_transport_de
     m0 = evaluate(base, desired, robot=robot, path=path)
     m = evaluate(plant.run(res.reference(desired)), desired, robot=robot, path=path)
     ratio = m.max_tracking_mm / m0.max_tracking_mm
-    assert 60.0 < m0.max_tracking_mm < 200.0          # the paper's order: 86.9 mm
-    assert np.all(res.cost <= res.cost_baseline)
-    if delay == 0:
+    assert 60.0 < m0.max_tracking_mm < 120.0          # the paper's order: 86.9 mm
+    if model == "velocity_buffered":
         assert ratio <= 0.05
         assert not np.any(res.fell_back)
     else:
-        assert 0.2 < ratio < 1.0
+        assert 0.05 < ratio <= 1.0 + 1e-9
+        assert m0.max_geometric_mm < 0.15 * m0.max_tracking_mm   # mostly along the path

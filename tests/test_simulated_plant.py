@@ -435,10 +435,18 @@ def test_industrial_setpoints_buffered_and_streamed_interpolate_a_ramp_exactly()
     h1, _ = IndustrialController(setpoint_delay=1, interpolation="hold", **kw)._setpoints(y)
     np.testing.assert_allclose(h0[:16], np.tile(y[16], (16, 1)))          # the next setpoint
     np.testing.assert_allclose(h1[:16], np.tile(y[0], (16, 1)))           # the latest one
-    with pytest.raises(InputError, match="setpoint_delay.*got 2"):
-        IndustrialController(setpoint_delay=2, **kw)
+    # past its end the reference is held: the last segment moves toward y[-1], over T
+    r_end, _ = IndustrialController(setpoint_delay=0, **kw)._setpoints(y)
+    frac = (np.arange(last_knot, n) - last_knot) / 16
+    np.testing.assert_allclose(r_end[last_knot:], y[last_knot] + np.outer(frac, y[-1] - y[last_knot]))
+    for bad in (2, 1.0, True):
+        with pytest.raises(InputError, match="setpoint_delay"):
+            IndustrialController(setpoint_delay=bad, **kw)
     with pytest.raises(InputError, match="position_gain"):
         adept_controller(position_gain=0.0)
+    with pytest.raises(InputError, match="integral_rate"):
+        adept_controller(integral_rate=[1.0, -1.0])
+    assert np.allclose(adept_controller(position_gain=[2.0, 3.0]).kp, [400.0, 600.0])
 
 
 def _adept_motion(robot):

@@ -6,8 +6,10 @@ Prints, for the time-optimal motion along ``paths.adept_path()``:
    tracking error without preshaping, with a reference led by exactly 16 ms of velocity,
    and with the best PD preshaping on a 15 x 15 grid of (Kv1, Kv2) — a PD inverse leads by
    momentum / Kv, which is not a delay;
-2. the demo's controller (``adept_controller``) with buffered and with streamed setpoints:
-   no preshaping and the learned PD (budget 15), as in ``preshape demo``.
+2. the two models of the black box, as in ``preshape demo``: ``adept_controller`` (the
+   demo's: velocity-dominated PID, buffered setpoints, amplifiers at twice the planned
+   torques), the same with its setpoints streamed, and ``adept_stiff_controller`` (stiff
+   PID, streamed): no preshaping, the learned PD (budget 15) and Table 3's gains as SI.
 
 Run: ``.venv/bin/python tools/adept_model_study.py`` (about 15 s).
 """
@@ -21,7 +23,7 @@ from preshape import paths, timeopt
 from preshape.controllers import PD
 from preshape.learning import learn
 from preshape.metrics import evaluate
-from preshape.plants.industrial import adept_controller
+from preshape.plants.industrial import adept_controller, adept_stiff_controller
 from preshape.plants.simulated import SimulatedPlant
 from preshape.preshaping import preshape
 from preshape.robots import presets
@@ -52,16 +54,21 @@ print(f"pure 16 ms delay: no preshaping {base:.1f} mm; 16 ms velocity lead {lead
       f"({100 * lead_mm / base:.1f} %); best PD {best[0]:.1f} mm ({100 * best[0] / base:.1f} %) "
       f"at Kv = {best[1]:.0f}, {best[2]:.0f} N·m·s/rad")
 
-for delay, name in ((0, "buffered"), (1, "streamed")):
-    ctrl = adept_controller(robot, setpoint_delay=delay, tau_max=2 * robot.limits.tau_max)
+amp = 2 * robot.limits.tau_max
+table3 = PD(kp=[34.42, 0.52], kv=[203.47, 197.95], dt=1e-3)
+for name, ctrl in (("adept_controller, buffered", adept_controller(robot, tau_max=amp)),
+                   ("adept_controller, streamed", adept_controller(robot, setpoint_delay=1, tau_max=amp)),
+                   ("adept_stiff_controller, streamed", adept_stiff_controller(robot))):
     plant = SimulatedPlant(robot, ctrl, settle=0.2, warn=False)
     run0 = plant.run(desired)
     res = learn(plant, desired, PD(kp=np.ones(2), kv=np.ones(2), dt=1e-3), initial="from_run",
                 budget=15, baseline=run0, progress=False)
     m0 = evaluate(run0, desired, robot=robot, path=path)
     m = evaluate(plant.run(res.reference(desired)), desired, robot=robot, path=path)
-    print(f"adept_controller, {name} setpoints: no preshaping {m0.max_tracking_mm:.1f} mm max "
-          f"(geometric {m0.max_geometric_mm:.1f} max, {m0.mean_geometric_mm:.1f} mean); learned PD "
-          f"{m.max_tracking_mm:.2f} mm ({100 * m.max_tracking_mm / m0.max_tracking_mm:.1f} %, geometric "
-          f"{m.max_geometric_mm:.2f} max, {m.mean_geometric_mm:.2f} mean) in {res.trials_used} runs, "
-          f"Kp {np.round(res.params['kp'], 1)}, Kv {np.round(res.params['kv'], 1)}")
+    m3 = evaluate(plant.run(preshape(desired, table3).trajectory), desired, robot=robot, path=path)
+    print(f"{name}: no preshaping {m0.max_tracking_mm:.1f} mm max (geometric {m0.max_geometric_mm:.1f} "
+          f"max, {m0.mean_geometric_mm:.1f} mean); learned PD {m.max_tracking_mm:.2f} mm "
+          f"({100 * m.max_tracking_mm / m0.max_tracking_mm:.1f} %, geometric {m.max_geometric_mm:.2f} max) "
+          f"in {res.trials_used} runs, Kp {np.round(res.params['kp'], 1)}, "
+          f"Kv {np.round(res.params['kv'], 1)}, fell back {res.fell_back.tolist()}; "
+          f"Table 3 gains {100 * m3.max_tracking_mm / m0.max_tracking_mm:.1f} %")

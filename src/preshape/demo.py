@@ -9,10 +9,11 @@ Cases (keys of ``results.json``):
   ``dda_ps_fric``, ``dda_opt_fric``;
 * AdeptOne with a black-box industrial controller (a velocity-dominated PID, 16 ms
   buffered setpoints, amplifiers at twice the planned torques):
-  ``adept_no_ps``, ``adept_opt`` (learned PD gains, the paper's assumption), and,
-  beyond the paper, ``adept_streamed_no_ps`` / ``adept_streamed_opt``: the same
-  controller with the setpoints streamed one update behind (a 16 ms transport delay,
-  which a PD model cannot preshape away);
+  ``adept_no_ps``, ``adept_opt`` (learned PD gains, the paper's assumption),
+  ``adept_table3`` (preshaped with the paper's Table 3 gains read as SI); and the other
+  model of the black box, ``adept_stiff_no_ps`` / ``adept_stiff_opt`` (a stiff PID with
+  the setpoints streamed one update behind: the paper's no-preshaping observations, but
+  a 16 ms transport delay that a PD model cannot preshape away);
 * beyond the paper: ``dda_ident`` (identification from one run + refinement) and
   ``dda_transfer`` (parameters learned on the demo path reused on a second path, next
   to ``dda_b_opt``, learning on that path directly).
@@ -26,6 +27,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,9 +35,10 @@ import numpy as np
 
 from . import metrics, paths, preshaping, timeopt
 from .controllers import PD, DDACascade
+from .exceptions import PreshapeWarning
 from .learning import cost_map, learn, transfer
 from .identification import identify
-from .plants.industrial import adept_controller
+from .plants.industrial import adept_controller, adept_stiff_controller
 from .plants.simulated import SimulatedPlant, Unmodeled
 from .robots import presets
 from .trajectory import atomic_write_text
@@ -313,13 +316,14 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
     say(f"AdeptOne: time-optimal trajectory along the {apath.length:.3f} m line")
     aplan = timeopt.solve(adept, apath, n_grid=cfg.n_grid, friction=False)
     adesired = aplan.trajectory(cfg.dt / OVERSAMPLE)
-    amp = 2.0 * adept.limits.tau_max   # amplifier peak: headroom above the plan, like the DDA's
+    amp = 2.0 * adept.limits.tau_max   # amplifier peak: headroom above the plan
     atemplate = PD(kp=np.ones(2), kv=np.ones(2), dt=cfg.dt)
     ares = {}
-    for key, delay, what in (("adept", 0, "buffered setpoints"),
-                             ("adept_streamed", 1, "beyond the paper: setpoints streamed one update behind")):
-        aplant = SimulatedPlant(adept, adept_controller(adept, setpoint_delay=delay, tau_max=amp),
-                                settle=0.2, warn=False)
+    for key, ctrl, what in (
+        ("adept", adept_controller(adept, tau_max=amp), "velocity-dominated PID, buffered setpoints"),
+        ("adept_stiff", adept_stiff_controller(adept), "the other model: stiff PID, streamed setpoints"),
+    ):
+        aplant = SimulatedPlant(adept, ctrl, settle=0.2, warn=False)
         say(f"AdeptOne ({what}): no preshaping")
         runs[f"{key}_no_ps"] = abase = aplant.run(adesired)
         cases[f"{key}_no_ps"] = _case(abase, adesired, adept, apath, trials=1)
@@ -328,6 +332,14 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
             aplant, adesired, atemplate, initial="from_run", budget=cfg.budget, baseline=abase, progress=True
         )
         runs[f"{key}_opt"], cases[f"{key}_opt"] = _learned_case(ares[key], aplant, adesired, adept, apath)
+        if key == "adept":
+            say("AdeptOne: preshaping with the paper's Table 3 gains (read as SI)")
+            t3 = PD(kp=PAPER_TABLE3["kp"], kv=PAPER_TABLE3["kv"], dt=cfg.dt)
+            with warnings.catch_warnings(record=True) as caught:   # its slow modes do not settle
+                warnings.simplefilter("always", PreshapeWarning)
+                run_t3 = aplant.run(preshaping.preshape(adesired, t3).trajectory)
+            cases["adept_table3"] = _case(run_t3, adesired, adept, apath, trials=1, **PAPER_TABLE3,
+                                          warnings=[str(w.message) for w in caught])
 
     results = {
         "config": {"quick": cfg.quick, "n_grid": cfg.n_grid, "budget": cfg.budget, "dt": cfg.dt},
@@ -348,7 +360,7 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
         "learning": {
             k: v.to_dict()
             for k, v in {**learned, "dda_ident": res_id, "adept_opt": ares["adept"],
-                                 "adept_streamed_opt": ares["adept_streamed"]}.items()
+                                 "adept_stiff_opt": ares["adept_stiff"]}.items()
         },
     }
     atomic_write_text(out / "results.json", json.dumps(results, indent=1, default=_json))

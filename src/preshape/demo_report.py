@@ -21,8 +21,9 @@ LABELS = {
     "dda_b_opt": "path B: OPT/FRIC learned on B",
     "adept_no_ps": "NO PS",
     "adept_opt": "OPT (learned PD)",
-    "adept_streamed_no_ps": "streamed setpoints: NO PS (beyond)",
-    "adept_streamed_opt": "streamed setpoints: OPT (learned PD, beyond)",
+    "adept_table3": "PS with the paper's Table 3 gains (as SI)",
+    "adept_stiff_no_ps": "other model (stiff, streamed): NO PS",
+    "adept_stiff_opt": "other model (stiff, streamed): OPT (learned PD)",
 }
 DDA_CASES = ["dda_no_ps", "dda_ps", "dda_opt", "dda_ps_fric", "dda_opt_fric"]
 FIGURES = {
@@ -313,67 +314,86 @@ def report_md(results: dict) -> str:
         "",
     ]
     an, ao = cases["adept_no_ps"], cases["adept_opt"]
-    sn, so = cases["adept_streamed_no_ps"], cases["adept_streamed_opt"]
+    sn, so, at3 = cases["adept_stiff_no_ps"], cases["adept_stiff_opt"], cases["adept_table3"]
     pa, pb = paper["adept_no_ps"], paper["adept_opt"]
     amp = results["adept"]["amplifier_limit_nm"]
     lines += [
         "## AdeptOne with a black-box controller",
         "",
         f"Straight line from (0.25, -0.5) to (0.5, 0.5) m ({results['adept']['path_length_m']:.3f} m), "
-        f"time-optimal {results['adept']['duration_s']:.3f} s at the preset's 300 / 100 N·m. The controller "
-        "(hidden from preshape, which assumes a PD per joint) is a PID dominated by its velocity term "
-        "(200 N·m·s/rad, 1 ms derivative filter, position term 2 1/s, slow integral, velocity "
-        "feed-forward), direct-drive motors with friction, amplifiers limited at "
-        f"{amp[0]:.0f} / {amp[1]:.0f} N·m, and the reference taken as setpoints every 16 ms, buffered "
-        "(the host sent the trajectory first) and interpolated linearly at 1 ms "
-        "(`preshape.plants.industrial`; why this model: docs/robots.md). No encoder is modelled "
-        "(the paper gives none for the AdeptOne), so joint errors are in rad only.",
+        f"time-optimal {results['adept']['duration_s']:.3f} s at the preset's 300 / 100 N·m. The paper "
+        "did not know the MC controller; preshape does not see the simulated one and assumes a PD per "
+        "joint. Two models of it are run, and neither reproduces everything the paper reports "
+        "(docs/robots.md has the measurements):",
+        "",
+        "- **the demo's model** (first three rows): a PID dominated by its velocity term "
+        "(200 N·m·s/rad, 1 ms derivative filter, position term 2 1/s calibrated to the paper's 86.9 mm, "
+        "slow integral, velocity feed-forward), direct-drive motors with friction, amplifiers limited at "
+        f"{amp[0]:.0f} / {amp[1]:.0f} N·m, the reference taken as setpoints every 16 ms, buffered (the host "
+        "sent the trajectory first) and interpolated linearly at 1 ms. Its structure is inferred from "
+        "the paper's result: a PD inverse leads the reference by ∫u dt / Kv, each joint's momentum over "
+        "Kv, so it removes an error that is momentum over a velocity gain;",
+        "- **the other model** (last two rows): a stiff 10 Hz PID taking the setpoints streamed, one "
+        "update behind — a 16 ms transport delay.",
+        "",
+        "No encoder is modelled (the paper gives none for the AdeptOne), so joint errors are in rad only.",
         "",
         "| case | tracking max [mm] | tracking mean [mm] | geometric max [mm] | geometric mean [mm] "
-        "| % of NO PS (tracking max) | joint mean error [rad] | trials | paper tracking max "
-        "| paper geometric |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| % of NO PS (tracking max) | joint mean error [rad] | tracking max in the 0.1 s after [mm] "
+        "| trials | paper tracking max | paper geometric |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for c, p, ref in (("adept_no_ps", pa, an), ("adept_opt", pb, an),
-                      ("adept_streamed_no_ps", {}, sn), ("adept_streamed_opt", {}, sn)):
+    for c, p, ref in (("adept_no_ps", pa, an), ("adept_opt", pb, an), ("adept_table3", {}, an),
+                      ("adept_stiff_no_ps", {}, sn), ("adept_stiff_opt", {}, sn)):
         m = cases[c]
         lines.append(
             f"| {LABELS[c]} | {_fmt(m['max_tracking_mm'])} | {_fmt(m['mean_tracking_mm'])} | "
             f"{_fmt(m['max_geometric_mm'])} | {_fmt(m['mean_geometric_mm'])} | "
             f"{_pct(m['max_tracking_mm'], ref['max_tracking_mm'])} | "
-            f"{', '.join(f'{v:.2e}' for v in m.get('joint_mean_rad', []))} | {m['trials']} | "
-            f"{_fmt(p.get('max_tracking_mm'), 2)} | {'about 2 (see below)' if c == 'adept_opt' else '–'} |"
+            f"{', '.join(f'{v:.2e}' for v in m.get('joint_mean_rad', []))} | "
+            f"{_fmt(m.get('settle_max_tracking_mm'))} | {m['trials']} | "
+            f"{_fmt(p.get('max_tracking_mm'), 2)} | {'on the order of 2' if c == 'adept_no_ps' else '–'} |"
         )
-    t3 = results["paper_table3"]
     ratio = ao["max_tracking_mm"] / an["max_tracking_mm"]
     lines += [
         "",
-        f"Learned PD: maximum tracking error {100 * ratio:.1f} % of no preshaping "
-        f"({'meets' if ratio <= 0.05 else 'misses'} the paper's −95 %), in {ao['trials']} plant runs. "
-        "A PD model leads the reference by ∫u dt / Kv, each joint's momentum over Kv, so it removes "
-        "an error that is momentum over a velocity gain (this controller's 200 N·m·s/rad; learned Kv "
-        f"{ao['kv'][0]:.4g} and {ao['kv'][1]:.4g}, Table 3: 203.47 and 197.95). "
-        "It cannot remove a transport delay: with the same controller taking the setpoints streamed one "
-        f"update behind, the learned PD leaves {_pct(so['max_tracking_mm'], sn['max_tracking_mm'])} of "
-        "that case's error. The paper's \"geometric error on the order of 2 mm\" follows its 4.25 mm "
-        f"result; read as the preshaped run it compares with our {_fmt(ao['max_geometric_mm'])} mm max, "
-        f"{_fmt(ao['mean_geometric_mm'])} mm mean; read as the run without preshaping ours is far larger "
-        f"({_fmt(an['max_geometric_mm'])} mm max: joint 2's momentum is half coupling from joint 1; "
-        "docs/robots.md).",
+        f"The demo's model: the learned PD leaves {100 * ratio:.1f} % of the maximum tracking error "
+        f"({'meets' if ratio <= 0.05 else 'misses'} the paper's −95 %) after {ao['trials']} plant runs; the "
+        f"paper's Table 3 gains, read as SI (their units are unknown), leave "
+        f"{_pct(at3['max_tracking_mm'], an['max_tracking_mm'])}. What it does not reproduce: the paper says "
+        "the error without preshaping was dominated by its tangential component, with a geometric error "
+        f"on the order of 2 mm; here the geometric error is {_fmt(an['max_geometric_mm'])} mm max "
+        "(a decentralized velocity servo lags each joint by its own momentum, and joint 2's momentum is "
+        "half coupling from joint 1), and with its weak position term the arm is still "
+        f"{_fmt(an.get('settle_max_tracking_mm'))} mm off 0.1 s after the motion without preshaping "
+        f"({_fmt(ao.get('settle_max_tracking_mm'))} mm with).",
         "",
+        "The other model reproduces the paper's observations without preshaping "
+        f"({_fmt(sn['max_tracking_mm'])} mm max tracking, mostly along the path; geometric "
+        f"{_fmt(sn['max_geometric_mm'])} mm max, {_fmt(sn['mean_geometric_mm'])} mm mean) but not its "
+        "result: no PD inverse removes a transport delay, and the learned PD "
+        + ("returns no preshaping (the search never ends worse than without)."
+           if all(so["fell_back"]) else f"leaves {_pct(so['max_tracking_mm'], sn['max_tracking_mm'])}.")
+        + " Which the real MC controller was, the paper does not say.",
+        "",
+    ]
+    t3 = results["paper_table3"]
+    lines += [
         "| joint | learned PD Kp [N·m/rad] | PD Kv [N·m·s/rad] | PD preshaped | paper Table 3 Kp "
-        "| paper Table 3 Kv |",
-        "|---|---|---|---|---|---|",
+        "| paper Table 3 Kv | other model: learned Kp | Kv | preshaped |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for j in range(2):
         lines.append(
             f"| {j + 1} | {ao['kp'][j]:.4g} | {ao['kv'][j]:.4g} | "
-            f"{'no (fell back)' if ao['fell_back'][j] else 'yes'} | {t3['kp'][j]} | {t3['kv'][j]} |"
+            f"{'no (fell back)' if ao['fell_back'][j] else 'yes'} | {t3['kp'][j]} | {t3['kv'][j]} | "
+            f"{so['kp'][j]:.4g} | {so['kv'][j]:.4g} | {'no (fell back)' if so['fell_back'][j] else 'yes'} |"
         )
     lines += [
         "",
         "(The paper's Table 3 gains are in the units of the MC controller, unknown; ours are SI. "
-        "The learned gains minimize the error and do not identify the controller, PAPER.md §3.)",
+        "The learned gains minimize the error and do not identify the controller, PAPER.md §3. "
+        "A fell-back joint's gains are the best tried, not used.)",
         "",
         _saturation_line(cases),
         "",

@@ -1,12 +1,12 @@
 """Plants: a robot under its own feedback controller (simulated, MuJoCo, or real)."""
 
 from .command import CommandPlant, load_run
-from .industrial import IndustrialController, adept_controller
+from .industrial import IndustrialController, adept_controller, adept_stiff_controller
 from .simulated import SimulatedPlant, Unmodeled
 
 __all__ = ["SimulatedPlant", "Unmodeled", "IndustrialController", "adept_controller",
-           "CommandPlant", "load_run", "MujocoPlant", "planar_arm_from_mjcf", "servo_gains",
-           "default_model_path"]
+           "adept_stiff_controller", "CommandPlant", "load_run", "MujocoPlant",
+           "planar_arm_from_mjcf", "servo_gains", "default_model_path"]
 
 # MuJoCo is an optional extra: its names load on first use (mujoco itself is imported
 # only when a MujocoPlant is built).

@@ -118,7 +118,8 @@ class IndustrialController:
         if self.interpolation not in ("linear", "hold"):
             raise InputError(f"controller.interpolation: expected 'linear' or 'hold', "
                              f"got {self.interpolation!r}")
-        if self.setpoint_delay not in (0, 1) or isinstance(self.setpoint_delay, bool):
+        if not isinstance(self.setpoint_delay, (int, np.integer)) or isinstance(self.setpoint_delay, bool) \
+                or self.setpoint_delay not in (0, 1):
             raise InputError(f"controller.setpoint_delay: expected 0 (buffered) or 1 (streamed) "
                              f"updates, got {self.setpoint_delay!r}")
 
@@ -147,7 +148,8 @@ class IndustrialController:
         Parameters
         ----------
         y : ndarray, shape (n_samples, n_joints)
-            Host reference on the servo grid ``k dt``, rad.
+            Host reference on the servo grid ``k dt``, rad, held at ``y[-1]`` after its
+            end (as the plant holds it): a setpoint due after the last sample is ``y[-1]``.
 
         Returns
         -------
@@ -167,10 +169,24 @@ class IndustrialController:
         return s_from + (s_next - s_from) * frac, slope
 
 
-def adept_controller(robot=None, *, velocity_gain=200.0, position_gain: float = 2.0,
-                     integral_rate: float = 1.0, setpoint_delay: int = 0, dt: float = 1e-3,
-                     update_period: float = 16e-3, tau_max=None) -> IndustrialController:
-    """The black-box controller of the AdeptOne example: a velocity-dominated PID.
+def _motor_friction(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The AdeptOne's direct-drive motor friction: Coulomb (N·m), viscous (N·m·s/rad)."""
+    return (np.array([2.0, 1.0] + [1.0] * (n - 2))[:n],
+            np.array([1.0, 0.3] + [0.3] * (n - 2))[:n])
+
+
+def _robot_or_adept(robot):
+    if robot is None:
+        from ..robots.presets import adept_one
+
+        return adept_one()
+    return robot
+
+
+def adept_controller(robot=None, *, velocity_gain=200.0, position_gain=2.0, integral_rate=1.0,
+                     setpoint_delay: int = 0, dt: float = 1e-3, update_period: float = 16e-3,
+                     tau_max=None) -> IndustrialController:
+    """The black-box controller of the AdeptOne demo: a velocity-dominated PID.
 
     Per joint, ``kd = velocity_gain`` (the servo acts mainly on the velocity error
     ``d(r - q)/dt``, filtered at 1 ms), ``kp = kd · position_gain``, ``ki = kp ·
@@ -180,23 +196,24 @@ def adept_controller(robot=None, *, velocity_gain=200.0, position_gain: float = 
     :func:`preshape.robots.presets.adept_one`). The setpoints are buffered (the paper's
     host sent the trajectory before the motion) and interpolated toward the next one.
 
-    Why this structure (measured, docs/robots.md): the paper calls the AdeptOne's error
-    "a significant delay" of "the joint controller" that a PD model preshaped away by
-    95 %, with learned Kv of 203 and 198 N·m·s/rad on the two joints and small Kp. A PD
-    inverse leads the reference by ``∫u dt / Kv``, the joint's momentum over Kv, so it
-    removes an error that *is* momentum over a velocity gain: a velocity servo of gain
-    about 200 N·m·s/rad. A transport delay it cannot remove: with the setpoints
-    streamed one update behind (``setpoint_delay=1``) no PD gains reach below 40 % of
-    the error without preshaping. The default gains follow Table 3 (``velocity_gain``
-    200, both joints) and one calibrated scalar (``position_gain`` 2 1/s, so that the
-    time-optimal run along :func:`preshape.paths.adept_path` without preshaping has the
-    paper's 86.9 mm maximum tracking error: 88.2 mm here). The price of a decentralized
-    velocity servo is a geometric error of tens of mm without preshaping (63.7 mm max,
-    24.5 mm mean: joint 2's momentum is half joint 1's coupling), where the paper reports
-    about 2 mm; docs/robots.md discusses this.
+    Why this structure, and what it costs (docs/robots.md, measured with
+    ``tools/adept_model_study.py``): the paper's PD model removed 95 % of the error, and
+    a PD inverse leads the reference by ``∫u dt / Kv`` — each joint's momentum over Kv —
+    so the structure is *inferred from that result*: an error that is momentum over a
+    velocity gain. A 16 ms transport delay cannot be removed that way (on a pure delay
+    no PD on a 15 x 15 grid gets below 60 %). The numbers are assumptions: the velocity
+    gain 200 N·m·s/rad is of the size of Table 3's Kv read as SI (the paper's units are
+    unknown), and ``position_gain`` (2 1/s) is calibrated so that the time-optimal run
+    along :func:`preshape.paths.adept_path` without preshaping has the paper's 86.9 mm
+    maximum tracking error (88.5 mm with the demo's amplifier limits of twice the planned
+    torques). What does not match the paper: without preshaping the error is not
+    dominated by its tangential part (72.8 mm max tangential, 63.7 mm normal: a
+    decentralized velocity servo lags each joint by its own momentum, and joint 2's is
+    half coupling from joint 1), and the weak position term makes the arm creep onto
+    the target for about a second after the motion. :func:`adept_stiff_controller` is
+    the opposite trade-off.
 
-    The amplifier is not limited by default (the paper reports no saturation, and the
-    preset's torque limits are assumptions); pass ``tau_max`` to limit it.
+    The amplifier is not limited by default; pass ``tau_max`` to limit it.
 
     Parameters
     ----------
@@ -204,9 +221,9 @@ def adept_controller(robot=None, *, velocity_gain=200.0, position_gain: float = 
         Gives the joint count. Default :func:`preshape.robots.presets.adept_one`.
     velocity_gain : float or array_like, shape (n_joints,)
         ``kd``, N·m·s/rad.
-    position_gain : float
+    position_gain : float or array_like, shape (n_joints,)
         ``kp / kd``, 1/s.
-    integral_rate : float
+    integral_rate : float or array_like, shape (n_joints,)
         ``ki / kp``, 1/s.
     setpoint_delay : {0, 1}
         0 buffered setpoints, 1 streamed (one update behind); see
@@ -216,20 +233,63 @@ def adept_controller(robot=None, *, velocity_gain=200.0, position_gain: float = 
     tau_max : array_like, shape (n_joints,), optional
         Amplifier torque limits, N·m (default: unlimited).
     """
-    if robot is None:
-        from ..robots.presets import adept_one
-
-        robot = adept_one()
-    n = robot.n_joints
-    if not (np.isfinite(position_gain) and position_gain > 0):
-        raise InputError(f"adept_controller.position_gain: must be > 0 1/s, got {position_gain}")
-    if not (np.isfinite(integral_rate) and integral_rate >= 0):
-        raise InputError(f"adept_controller.integral_rate: must be >= 0 1/s, got {integral_rate}")
-    coulomb = np.array([2.0, 1.0] + [1.0] * (n - 2))[:n]
-    viscous = np.array([1.0, 0.3] + [0.3] * (n - 2))[:n]
+    n = _robot_or_adept(robot).n_joints
+    coulomb, viscous = _motor_friction(n)
     kd = per_joint("adept_controller.velocity_gain", velocity_gain, n, positive=True)
-    kp = kd * position_gain
-    return IndustrialController(kp=kp, ki=kp * integral_rate, kd=kd, kff=viscous,
+    kp = kd * per_joint("adept_controller.position_gain", position_gain, n, positive=True)
+    ki = kp * per_joint("adept_controller.integral_rate", integral_rate, n, nonnegative=True)
+    return IndustrialController(kp=kp, ki=ki, kd=kd, kff=viscous,
+                                derivative_filter=1e-3, dt=dt, update_period=update_period,
+                                setpoint_delay=setpoint_delay, gear_ratio=1.0,
+                                rotor_inertia=0.0, motor_coulomb=coulomb,
+                                motor_viscous=viscous, tau_max=tau_max)
+
+
+def adept_stiff_controller(robot=None, *, bandwidth: float = 10.0, damping: float = 1.0,
+                           setpoint_delay: int = 1, dt: float = 1e-3,
+                           update_period: float = 16e-3, tau_max=None) -> IndustrialController:
+    """The other AdeptOne black box: a stiff PID with the setpoints streamed.
+
+    Gains placed per joint on the joint's largest inertia (the diagonal of ``M`` with the
+    arm stretched): closed-loop natural frequency ``bandwidth`` Hz, damping ``damping``,
+    the integral pole at a fifth of the natural frequency, a 1 ms derivative filter, a
+    velocity feed-forward equal to the motor viscous friction (the motors of
+    :func:`adept_controller`); the setpoints are interpolated one update behind.
+
+    It reproduces what the paper reports of the run *without* preshaping — along
+    :func:`preshape.paths.adept_path`, time-optimal: 87.3 mm max tracking error, mostly
+    along the path (the 16 ms delay, equal on both joints), 8.4 mm max and 2.7 mm mean
+    geometric error — but not the paper's −95 %: a PD inverse leads by momentum / Kv and
+    cannot remove a transport delay, so learned PD gains do not beat no preshaping
+    (docs/robots.md). With ``tau_max`` at the preset's 300 / 100 N·m the derivative kicks
+    at every 16 ms update are clipped and the geometric error grows to tens of mm.
+
+    Parameters
+    ----------
+    robot : Robot, optional
+        Default :func:`preshape.robots.presets.adept_one`.
+    bandwidth : float
+        Closed-loop natural frequency, Hz.
+    damping : float
+        Closed-loop damping ratio.
+    setpoint_delay : {0, 1}
+        As for :class:`IndustrialController` (default 1, streamed).
+    dt, update_period : float
+        Servo and setpoint periods, s.
+    tau_max : array_like, shape (n_joints,), optional
+        Amplifier torque limits, N·m (default: unlimited).
+    """
+    robot = _robot_or_adept(robot)
+    n = robot.n_joints
+    coulomb, viscous = _motor_friction(n)
+    inertia = np.diag(robot.mass_matrix(np.zeros(n))[0])
+    wn = 2 * np.pi * bandwidth
+    wi = wn / 5.0
+    # (s^2 + 2 z wn s + wn^2)(s + wi) = s^3 + (2 z wn + wi) s^2 + (wn^2 + 2 z wn wi) s + wn^2 wi
+    kd = inertia * (2 * damping * wn + wi) - viscous
+    kp = inertia * (wn**2 + 2 * damping * wn * wi)
+    ki = inertia * wn**2 * wi
+    return IndustrialController(kp=kp, ki=ki, kd=np.maximum(kd, 0.0), kff=viscous,
                                 derivative_filter=1e-3, dt=dt, update_period=update_period,
                                 setpoint_delay=setpoint_delay, gear_ratio=1.0,
                                 rotor_inertia=0.0, motor_coulomb=coulomb,
