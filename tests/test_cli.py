@@ -220,5 +220,9 @@ def test_industrial_controller_fields():
     c = parse_controller("industrial:setpoint_delay=1:tau_max=600,200", 2)
     assert c.setpoint_delay == 1 and np.allclose(c.tau_max, [600.0, 200.0])
     assert parse_controller("industrial", 2).setpoint_delay == 0
+    stiff = parse_controller("industrial:model=stiff", 2)
+    assert stiff.setpoint_delay == 1 and stiff.kp[0] > 10 * parse_controller("industrial", 2).kp[0]
+    with pytest.raises(ScenarioError, match="model"):
+        parse_controller("industrial:model=fast", 2)
     with pytest.raises(ScenarioError, match="setpoint_delay.*got 2"):
         parse_controller("industrial:setpoint_delay=2", 2)

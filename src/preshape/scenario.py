@@ -469,12 +469,14 @@ def build_controller(f: _Fields, n: int, dt_default: float):
             f.fail("num", "expected lists num = [[...] per joint], den = [[...] per joint]")
         ctrl = C.TransferFunction(tuple(num), tuple(den), dt=dt)
     else:
-        from .plants.industrial import adept_controller
+        from .plants.industrial import adept_controller, adept_stiff_controller
 
-        delay = f.num("setpoint_delay", 0, integer=True)
+        model = f.str("model", "velocity", choices={"velocity", "stiff"})
+        delay = f.num("setpoint_delay", 0 if model == "velocity" else 1, integer=True)
         if delay not in (0, 1):
             f.fail("setpoint_delay", f"expected 0 (buffered) or 1 (streamed), got {delay}")
-        ctrl = adept_controller(setpoint_delay=delay, tau_max=f.vec("tau_max", n, positive=True))
+        build = adept_controller if model == "velocity" else adept_stiff_controller
+        ctrl = build(setpoint_delay=delay, tau_max=f.vec("tau_max", n, positive=True))
     f.check_unknown()
     return ctrl
 
