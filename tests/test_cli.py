@@ -226,3 +226,19 @@ def test_industrial_controller_fields():
         parse_controller("industrial:model=fast", 2)
     with pytest.raises(ScenarioError, match="setpoint_delay.*got 2"):
         parse_controller("industrial:setpoint_delay=2", 2)
+
+
+def test_warnings_of_a_command_are_one_line(monkeypatch, capsys):
+    import warnings
+
+    from preshape import cli
+    from preshape.exceptions import PreshapeWarning
+
+    def noisy(args):
+        warnings.warn("joint 2: returning no preshaping for it", PreshapeWarning, stacklevel=2)
+        return 0
+
+    monkeypatch.setitem(cli._COMMANDS, "plan", noisy)
+    assert main(["plan", "x.toml", "--out", "o.csv"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["preshape plan: warning: joint 2: returning no preshaping for it"]

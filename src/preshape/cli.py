@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from .exceptions import PreshapeError
@@ -85,13 +86,24 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return _COMMANDS[args.command](args) or 0
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning(args.command)
+            return _COMMANDS[args.command](args) or 0
     except PreshapeError as exc:
         print(f"preshape {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"preshape {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _one_line_warning(command: str):
+    """A ``warnings.showwarning`` that prints one line, without the source location."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"preshape {command}: warning: {message}", file=file or sys.stderr)
+
+    return show
 
 
 def _check_out(path: str, exts=(".csv", ".json")) -> Path:
