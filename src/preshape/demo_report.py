@@ -334,7 +334,8 @@ def report_md(results: dict) -> str:
         "the paper's result: a PD inverse leads the reference by ∫u dt / Kv, each joint's momentum over "
         "Kv, so it removes an error that is momentum over a velocity gain;",
         "- **the other model** (last two rows): a stiff 10 Hz PID taking the setpoints streamed, one "
-        "update behind — a 16 ms transport delay.",
+        "update behind — a 16 ms transport delay —, the same motors, amplifiers unlimited (limited at "
+        "the preset's torques its derivative kicks are clipped at every update).",
         "",
         "No encoder is modelled (the paper gives none for the AdeptOne), so joint errors are in rad only.",
         "",
