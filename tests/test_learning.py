@@ -695,3 +695,40 @@ def test_adept_learned_pd_meets_the_papers_reduction_only_without_a_transport_de
     else:
         assert 0.05 < ratio <= 1.0 + 1e-9
         assert m0.max_geometric_mm < 0.15 * m0.max_tracking_mm   # mostly along the path
+
+
+def test_task_space_choice_takes_the_lowest_tool_point_ise_never_above_no_preshaping():
+    """``task_robot``: the answer is the measured trial with the lowest tool-point ISE,
+    checked against every trial's positions in the log (the stiff AdeptOne, where the
+    per-joint rule returns no preshaping)."""
+    from preshape import paths, timeopt
+    from preshape.plants.industrial import adept_stiff_controller
+    from preshape.plants.simulated import SimulatedPlant
+    from preshape.robots import presets
+
+    robot, path = presets.adept_one(), paths.adept_path()
+    desired = timeopt.solve(robot, path, n_grid=400, friction=False).trajectory(DT / 10)
+    plant = SimulatedPlant(robot, adept_stiff_controller(robot), settle=0.2, warn=False)
+    base = plant.run(desired)
+    kw = dict(initial="from_run", budget=10, baseline=base, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PreshapeWarning)
+        per_joint = learn(plant, desired, ctl.PD(kp=np.ones(2), kv=np.ones(2), dt=DT), **kw)
+        res = learn(plant, desired, ctl.PD(kp=np.ones(2), kv=np.ones(2), dt=DT), task_robot=robot, **kw)
+    assert per_joint.fell_back.all()
+    # every trial's tool-point ISE, from a replay of the same trials (deterministic plant)
+    grid = plant.sample_times(desired)
+    p_d = robot.forward_kinematics(plant.reference_on_grid(desired).q)
+    ises = []
+    for tr in res.history:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PreshapeWarning)
+            ref = desired if tr.params is None else reference_for(
+                desired, ctl.with_gains(ctl.PD(kp=np.ones(2), kv=np.ones(2), dt=DT),
+                                        **{k: np.asarray(v) for k, v in tr.params.items()}),
+                np.asarray(tr.preshaped))
+        q = plant.run(ref).q[: grid.size]
+        ises.append(np.sum((robot.forward_kinematics(q) - p_d[: len(q)]) ** 2) * DT)
+    assert res.chosen_trial == int(np.argmin(ises))
+    assert ises[res.chosen_trial] < ises[0]
+    assert any("task-space cost" in m for m in res.messages)

@@ -182,6 +182,7 @@ def _learned_case(res, plant, desired, robot, path, *, friction=None, counts=Non
         kp=res.params["kp"].tolist(),
         kv=res.params["kv"].tolist(),
         fell_back=res.fell_back.tolist(),
+        learning_messages=list(res.messages),
         **extra,
     )
     return run, case
@@ -328,9 +329,9 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
         runs[f"{key}_no_ps"] = abase = aplant.run(adesired)
         cases[f"{key}_no_ps"] = _case(abase, adesired, adept, apath, trials=1)
         say(f"AdeptOne ({what}): PD gains learned from runs (black-box controller, budget {cfg.budget})")
-        ares[key] = learn(
-            aplant, adesired, atemplate, initial="from_run", budget=cfg.budget, baseline=abase, progress=True
-        )
+        # the paper "optimized the gains to reduce the tracking error in the task space"
+        ares[key] = learn(aplant, adesired, atemplate, initial="from_run", budget=cfg.budget,
+                          baseline=abase, progress=True, task_robot=adept)
         runs[f"{key}_opt"], cases[f"{key}_opt"] = _learned_case(ares[key], aplant, adesired, adept, apath)
         if key == "adept":
             say("AdeptOne: preshaping with the paper's Table 3 gains (read as SI)")

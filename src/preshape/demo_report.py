@@ -375,7 +375,11 @@ def report_md(results: dict) -> str:
         "result: no PD inverse removes a transport delay, and the learned PD "
         + ("returns no preshaping (the search never ends worse than without)."
            if all(so["fell_back"]) else f"leaves {_pct(so['max_tracking_mm'], sn['max_tracking_mm'])}.")
-        + " Which the real MC controller was, the paper does not say.",
+        + " Which the real MC controller was, the paper does not say. On both models the learned "
+        "gains are chosen, as in the paper, by the error in the task space (the measured trial with "
+        "the lowest tool-point ∫|p_d − p|² dt, never above no preshaping's)"
+        + (f". On the other model, learning says: {'; '.join(so['learning_messages'])}"
+           if so.get("learning_messages") else "") + ".",
         "",
     ]
     t3 = results["paper_table3"]

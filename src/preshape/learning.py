@@ -364,7 +364,8 @@ def learn(plant, desired: Trajectory, structure, *, initial=None, budget: int = 
           friction=None, progress: bool = True, rng_seed: int = 0,
           baseline: Trajectory | None = None, factor: float = OVERESTIMATE,
           shaper: Callable | None = None, preshape_kw: dict | None = None,
-          stop_on_plant_error: bool = False, accept_total_cost: bool = False) -> LearningResult:
+          stop_on_plant_error: bool = False, accept_total_cost: bool = False,
+          task_robot=None) -> LearningResult:
     """Learn the preshaping parameters of an assumed controller structure from plant runs.
 
     Parameters
@@ -410,6 +411,12 @@ def learn(plant, desired: Trajectory, structure, *, initial=None, budget: int = 
         the lowest total cost (the paper's eq. 10) below the no-preshaping total instead
         of no preshaping. Off by default: then no joint is ever worse than without
         preshaping.
+    task_robot : Robot, optional
+        Choose the answer by the error in the task space, as the paper did for the
+        AdeptOne: the measured trial with the lowest tool-point ISE ``∫ |p_d - p|² dt``
+        (m²·s, ``p = robot.forward_kinematics(q)``) among those not above the trial
+        without preshaping. The search itself still works per joint; one joint may end
+        worse than without preshaping, the tool point never does (in this measure).
 
     Returns
     -------
@@ -523,6 +530,8 @@ def learn(plant, desired: Trajectory, structure, *, initial=None, budget: int = 
                    f"{np.sum(j0):.4g} rad²·s without preshaping")
             messages.append(msg)
             warnings.warn(msg, PreshapeWarning, stacklevel=2)
+    if task_robot is not None:
+        chosen = _by_task_cost(prob, task_robot, chosen, messages)
     fell = ~np.asarray(chosen.preshaped, bool)
     theta_c = prob.thetas[chosen.index].copy()
     theta_c[fell] = combo_theta[fell]
@@ -543,6 +552,25 @@ def learn(plant, desired: Trajectory, structure, *, initial=None, budget: int = 
         cost_baseline=j0, trials_used=prob.used, budget=budget, history=list(prob.trials),
         initial=init, initial_source=init_source, fell_back=fell, chosen_trial=chosen.index,
         converged=converged, param_names=names, messages=messages)
+
+
+def _by_task_cost(prob: _Problem, robot, chosen: Trial, messages: list) -> Trial:
+    """The measured trial with the lowest tool-point ISE, not above trial 0's."""
+    p_d = robot.forward_kinematics(prob.xd)
+    with np.errstate(over="ignore", invalid="ignore"):
+        cost = [float(np.sum((robot.forward_kinematics(q) - p_d) ** 2) * prob.dt) for q in prob.qs]
+    cost = [c if np.isfinite(c) else np.inf for c in cost]
+    best = min((i for i in range(len(cost)) if cost[i] <= cost[0]), key=lambda i: cost[i])
+    if best != chosen.index:
+        t, j0 = prob.trials[best], prob.trials[0].cost
+        worse = [f"{joint_name(j)} {t.cost[j]:.4g} vs {j0[j]:.4g} rad²·s" for j in range(prob.nj)
+                 if t.cost[j] > j0[j]]
+        msg = (f"trial {best} is chosen by the task-space cost: tool-point ISE {cost[best]:.4g} m²·s "
+               f"against {cost[chosen.index]:.4g} for trial {chosen.index} and {cost[0]:.4g} without "
+               "preshaping" + (f"; worse than without preshaping: {', '.join(worse)}" if worse else ""))
+        messages.append(msg)
+        warnings.warn(msg, PreshapeWarning, stacklevel=3)
+    return prob.trials[best]
 
 
 # --------------------------------------------------------------- scenario

@@ -260,9 +260,10 @@ def adept_stiff_controller(robot=None, *, bandwidth: float = 10.0, damping: floa
     :func:`preshape.paths.adept_path`, time-optimal: 87.3 mm max tracking error, mostly
     along the path (the 16 ms delay, equal on both joints), 8.4 mm max and 2.7 mm mean
     geometric error — but not the paper's −95 %: a PD inverse leads by momentum / Kv and
-    cannot remove a transport delay, so learned PD gains do not beat no preshaping
-    (docs/robots.md). With ``tau_max`` at the preset's 300 / 100 N·m the derivative kicks
-    at every 16 ms update are clipped and the geometric error grows to tens of mm.
+    cannot remove a transport delay: learned PD gains leave 93 % when chosen by the
+    task-space error, and are not used when chosen per joint (never worse on any joint;
+    docs/robots.md). With ``tau_max`` at the preset's 300 / 100 N·m the derivative
+    kicks at every 16 ms update are clipped and the geometric error grows to tens of mm.
 
     Parameters
     ----------
