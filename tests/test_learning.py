@@ -556,6 +556,16 @@ budget = 15
     assert type(ctrl) is ctl.DDACascade
     np.testing.assert_array_equal(ctrl.kp, res.params["kp"])
     np.testing.assert_array_equal(ctrl.kv, res.params["kv"])
+    sc.learn_table["choose"] = "task"   # by the tool-point error: never above no preshaping's
+    res_t = learn_scenario(sc, log=tmp_path / "log_task.jsonl", budget=4, progress=False)
+    p_d = sc.robot.forward_kinematics(sc.plant().reference_on_grid(sc.plan().trajectory(sc.dt)).q)
+    p_of = [sc.robot.forward_kinematics(np.asarray(json.loads(line)["run"]["q"]))
+            for line in (tmp_path / "log_task.jsonl").read_text().splitlines()[1:]]
+    tool_ise = [np.sum((p - p_d[: len(p)]) ** 2) for p in p_of]
+    assert res_t.chosen_trial == int(np.argmin(tool_ise))
+    sc.learn_table["choose"] = "tool"
+    with pytest.raises(InputError, match="learn.choose"):
+        learn_scenario(sc, budget=2, progress=False)
     sc.learn_table["bogus"] = 1
     with pytest.raises(InputError, match="learn.bogus"):
         learn_scenario(sc, budget=2, progress=False)

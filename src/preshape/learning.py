@@ -576,7 +576,7 @@ def _by_task_cost(prob: _Problem, robot, chosen: Trial, messages: list) -> Trial
 # --------------------------------------------------------------- scenario
 #: ``[learn].structure`` of a scenario -> controller class (the scenario ``type`` names)
 _STRUCTURES = {kind: getattr(ctl, name) for name, kind in _TYPES.items()}
-_LEARN_KEYS = ("structure", "initial", "budget", "friction")
+_LEARN_KEYS = ("structure", "initial", "budget", "friction", "choose")
 
 
 def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = False,
@@ -589,7 +589,9 @@ def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = 
         Gives the desired trajectory (its time-optimal plan at ``plan.dt``), the plant,
         and the ``[learn]`` table: ``structure`` (pd, servo, pid, dda_cascade),
         ``initial`` (a table of per-joint values, ``"nominal"`` or ``"from_run"``),
-        ``budget``, ``friction``. The template's gains are ``[preshape].controller`` when
+        ``budget``, ``friction``, ``choose`` (``"joint"``: never worse on any joint, the
+        default; ``"task"``: by the tool-point error, ``task_robot`` of :func:`learn`).
+        The template's gains are ``[preshape].controller`` when
         it has the structure's type (``dda_cascade``: Table 1 otherwise); without them the
         default initial guess is ``"from_run"``.
     log : path-like, optional
@@ -617,6 +619,9 @@ def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = 
     if kind not in _STRUCTURES:
         raise ScenarioError(f"{sc.source}: learn.structure: expected one of "
                             f"{', '.join(_STRUCTURES)}, got {kind!r}")
+    choose = table.get("choose", "joint")
+    if choose not in ("joint", "task"):
+        raise ScenarioError(f"{sc.source}: learn.choose: expected 'joint' or 'task', got {choose!r}")
     desired = sc.plan().trajectory(sc.dt)
     plant = sc.plant()
     n = desired.n_joints
@@ -650,7 +655,8 @@ def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = 
         baseline = plant.run(desired)
         initial = identify_run(baseline, desired, template, robot=sc.robot)
     result = learn(plant, desired, template, initial=initial, budget=budget, log=log,
-                   friction=friction, progress=progress, baseline=baseline)
+                   friction=friction, progress=progress, baseline=baseline,
+                   task_robot=sc.robot if choose == "task" else None)
     if figures is not None:
         from .learning_studies import _cost_map_figures
 
