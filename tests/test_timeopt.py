@@ -505,3 +505,34 @@ def test_dda_coarse_grid_not_longer_than_toppra():
     assert res.max_violation(1e-3) <= 1e-6
     assert res.max_violation(1e-4) <= 1e-6
     assert dense_violation(res) <= 1e-6
+
+
+# ------------------------------------------- curvature jumps (Polyline blends)
+@pytest.mark.parametrize("friction", [False, True])
+@pytest.mark.parametrize("points, radius", [([[0.6, -0.2], [0.5, 0.2], [0.2, 0.5]], 0.05),
+                                            ([[0.5, -0.3], [0.6, 0.1], [0.3, 0.4]], 0.1)])
+def test_polyline_blends_converged_and_feasible_across_the_curvature_jumps(points, radius, friction):
+    """A Polyline's blend ends make d²q/ds² jump; the solver puts a 2·1e-7·L segment across
+    each (``path.breaks``). Converged against a 20x finer grid, feasible at 10 kHz and in
+    a dense sampling around every break."""
+    from preshape.curves import Polyline
+    from preshape.paths import CartesianPath
+    from preshape.robots import presets
+
+    robot = presets.two_link_arm(friction=Friction.make(2, coulomb=1.0, viscous=0.4) if friction else None)
+    path = CartesianPath(robot, Polyline(points, radius))
+    assert path.breaks.size == 2
+    fine = timeopt.solve(robot, path, n_grid=20000)
+    res = timeopt.solve(robot, path, n_grid=1000)
+    assert fine.duration <= res.duration <= fine.duration * (1 + 1e-3)
+    assert res.max_violation(1e-4) <= 1e-6
+    for grid in ("uniform", "adaptive"):
+        r = timeopt.solve(robot, path, n_grid=300, grid=grid)
+        assert r.duration <= fine.duration * (1 + 1e-2)
+        assert r.max_violation(1e-4) <= 1e-6
+    # around each break, in time: where the path acceleration jumps
+    tb = np.interp(path.breaks, res.s, res.t)
+    t = np.clip((tb[:, None] + np.linspace(-2e-3, 2e-3, 401)[None, :]).ravel(), 0, res.duration)
+    traj = res.sample(np.unique(t))
+    tau = robot.inverse_dynamics(traj.q, traj.qd, traj.qdd, friction=True)
+    assert res.torque_violation(traj.copy(tau=tau)) <= 1e-6

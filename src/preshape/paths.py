@@ -64,6 +64,13 @@ class JointPath(ABC):
     length: float
     robot = None
 
+    @property
+    def breaks(self) -> np.ndarray:
+        """Interior path parameters where ``d²q/ds²`` may jump (e.g. the ends of a
+        :class:`~preshape.curves.Polyline`'s blends), shape (n_breaks,); the time-optimal
+        solver puts a grid point on each side of every one. Default: none."""
+        return np.empty(0)
+
     @abstractmethod
     def evaluate(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(q, dq, ddq)`` at path parameters ``s`` (shape ``(n_samples,)``).
@@ -165,6 +172,13 @@ class CartesianPath(JointPath):
         self._fast = (isinstance(robot, PlanarArm)
                       and robot._fast_ok("inverse_kinematics", "jacobian", "jacobian_dot_qd"))
         self._check_regular(s, p, q)
+
+    @property
+    def breaks(self) -> np.ndarray:
+        """The curve's interior joints (``curve.breaks``, e.g. a Polyline's blend ends),
+        where the curvature, and so ``d²q/ds²``, may jump; shape (n_breaks,), m."""
+        b = getattr(self.curve, "breaks", None)
+        return np.empty(0) if b is None else np.asarray(b, dtype=float)[1:-1]
 
     def _elbow_of(self, q: np.ndarray) -> int:
         rel = q[1] if getattr(self.robot, "coords", "relative") == "relative" else q[1] - q[0]

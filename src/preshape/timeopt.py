@@ -103,6 +103,12 @@ Method (reachability analysis, Pham & Pham 2018, with exact non-convex 1-D steps
 * Zero-inertia points (``a_j(s) = 0``) give constraints on ``x`` alone; they are handled
   by the same root-finding (no division by ``a_j``; next to them the segments keep a
   constant acceleration, which the unconstrained end would otherwise let swing).
+* Curvature jumps (``path.breaks``, e.g. a Polyline's blend ends, where ``q''`` and so
+  ``b`` jump): a segment of ``2e-7 · length`` is put across each break, its ends
+  evaluated on either side; the in-segment margins are computed on each smooth stretch
+  apart, and that segment gets none (the path acceleration jumps there, like the torque;
+  samples inside it are taken at its nearer end). Without this, a segment straddling the
+  jump needs a margin of the whole jump, beyond the limits on a tight blend.
 
 Velocity limits are enforced at the grid points (``|q'| sd`` between them is not
 tightened).
@@ -121,7 +127,8 @@ from .robots.base import Robot
 from . import timeopt_kernels as _k
 from .timeopt_grid import (
     _TOL, _adapted_grid, _check_args, _limits, _margin_solve, _plain_solve, _point_message,
-    _prepare, _row_any, _row_max, _scales, _stage_message, _subsample, _where, margin_kernel,
+    _margins, _prepare, _row_any, _row_max, _scales, _stage_message, _subsample, _where,
+    _with_breaks,
     path_coefficients, segment_accels, segment_times, sliding_max, speed_dips,
 )
 
@@ -164,7 +171,8 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
     path : JointPath
         The path ``q(s)``, ``s`` in ``[0, path.length]``.
     n_grid : int
-        Number of grid segments ``N`` (>= 2).
+        Number of grid segments ``N`` (>= 2); the grid gets two more points per
+        ``path.breaks`` entry (a ``2e-7 · length`` segment across each).
     tau_min, tau_max : array_like, shape (n_joints,), optional
         Torque limits, N·m (default ``robot.limits``; ``tau_min`` defaults to
         ``-tau_max`` when only ``tau_max`` is given). ``inf`` = none.
@@ -213,6 +221,8 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
     # (uniform grid: on every 8th point of the fine grid, evaluated once)
     sc = xc = None
     s = np.linspace(0.0, length, N + 1)
+    breaks = np.asarray(getattr(path, "breaks", ()), dtype=float)
+    s, brk = _with_breaks(s, breaks)
     fi = None
     if N >= 16:
         if grid == "adaptive":
@@ -220,12 +230,13 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
             co = _prepare(robot, path, sc, friction, *lim)
         else:
             fi = _prepare(robot, path, s, friction, *lim)
-            idx = np.unique(np.round(np.linspace(0, N, max(8, N // _COARSE) + 1)).astype(int))
+            idx = np.unique(np.round(np.linspace(0, s.size - 1, max(8, N // _COARSE) + 1)).astype(int))
             sc = s[idx]
             co = _subsample(fi, idx)
         xc = _plain_solve(co, sc, S, x0, x_end)
     if grid == "adaptive" and xc is not None:
-        s = _adapted_grid(sc, xc, co, S, N)
+        s, brk = _with_breaks(_adapted_grid(sc, xc, co, S, N), breaks)
+    N = s.size - 1            # n_grid, plus two points per break
     H = np.diff(s)
     # 2) fine problem
     if fi is None:
@@ -241,8 +252,8 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
             i = int(np.argmax(mvc0 < 0))
             raise InfeasibleError(_point_message(path, s, a, c, U0, L0, tmin, tmax, i))
         xcap0 = np.minimum(mvc0, vcap)
-        prior = margin_kernel(mvc0, H, H, xcap0, H, a, b, c, v, U0, L0, azero, _SAFETY_EST,
-                              True)
+        prior = _margins(mvc0, H, H, xcap0, H, a, b, c, v, U0, L0, azero, _SAFETY_EST, True,
+                         brk)
         margin = np.where(prior <= _PRIOR_MAX * S, prior, 0.0)
     else:
         x_est = np.minimum(np.interp(s, sc, xc) * _COARSE_X_FACTOR, vcap)
@@ -263,8 +274,8 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
         cst |= near[j]
         spread = np.where(cst, 0.0, spread[j])
         u_mid = np.diff(x_est) / (2 * H)
-        est = margin_kernel(x_est, u_mid - 0.5 * spread, u_mid + 0.5 * spread, vcap, H,
-                            a, b, c, v, U0, L0, azero, _SAFETY_EST, False)
+        est = _margins(x_est, u_mid - 0.5 * spread, u_mid + 0.5 * spread, vcap, H,
+                       a, b, c, v, U0, L0, azero, _SAFETY_EST, False, brk)
         margin = sliding_max(est, _COARSE_WINDOW)
     x = None
     nbis = 0
@@ -305,7 +316,7 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
             if fail >= 0:
                 raise InfeasibleError(_stage_message(path, s, c, tmin, tmax, fail))
             u0, u1 = segment_accels(a, b, v, U, L, azero, cst, x, H)
-            bound = margin_kernel(x, u0, u1, xcap, H, a, b, c, v, U0, L0, azero, 1.0, False)
+            bound = _margins(x, u0, u1, xcap, H, a, b, c, v, U0, L0, azero, 1.0, False, brk)
             bound += 1e-12 * S
             t_kernel += _time.perf_counter() - tk
         except InfeasibleError:
@@ -354,7 +365,7 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
     excess = float(np.mean(_row_max((margin - tight) / S)))
     if verified and _TIGHTEN and excess > (_TIGHTEN_MIN if np.any(v != 0) else _TIGHTEN_MIN_FREE):
         tk = _time.perf_counter()
-        alt = _margin_solve(a, b, c, v, U0, L0, S, vcap, azero, cst, H, tight, x0, x_end)
+        alt = _margin_solve(a, b, c, v, U0, L0, S, vcap, azero, cst, H, tight, x0, x_end, brk)
         t_kernel += _time.perf_counter() - tk
         if alt is not None and (alt[3] <= tight * (1 + 1e-9)).all():
             solves += 1
@@ -367,7 +378,7 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
     if _REFINE and float(np.max(margin / S)) > _REFINE_MIN:
         tk = _time.perf_counter()
         alt = _refine(robot, path, friction, s, H, a, b, c, v, U0, L0, S, vcap, azero, cst,
-                      margin, x, u0, u1, x0, x_end)
+                      margin, x, u0, u1, x0, x_end, brk)
         t_kernel += _time.perf_counter() - tk
         if alt is not None:
             x, u0, u1, refined, margin = alt
@@ -398,7 +409,8 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
     }
     return TimeOptimalResult(s=s, sd=sd, sdd=u0, t=t, duration=float(t[-1]), robot=robot,
                              path=path, tau_min=tmin, tau_max=tmax, qd_max=vmax,
-                             friction=bool(friction), stats=stats, sdd_end=u1)
+                             friction=bool(friction), stats=stats, sdd_end=u1,
+                             break_segments=brk if brk.any() else None)
 
 
 
@@ -428,7 +440,7 @@ def _chord_excess(robot, path, friction, s, H, x, u0, u1):
 
 
 def _refine(robot, path, friction, s, H, a, b, c, v, U0, L0, S, vcap, azero, cst, margin,
-            x, u0, u1, x0, x_end):
+            x, u0, u1, x0, x_end, brk):
     """Re-solve with per-point margins from the measured in-segment torque.
 
     Returns ``(x, u0, u1, solves, margin)`` of a solution whose measured excess is within
@@ -446,6 +458,8 @@ def _refine(robot, path, friction, s, H, a, b, c, v, U0, L0, S, vcap, azero, cst
         dev = tau - chord
         up = np.maximum(dev.max(axis=1), 0.0)
         dn = np.maximum(-dev.min(axis=1), 0.0)
+        up[brk] = 0.0   # the break segments: each end carries its side's torque
+        dn[brk] = 0.0
         pu = np.zeros((N + 1, up.shape[1]))
         pd = np.zeros_like(pu)
         pu[:-1] = up
@@ -460,7 +474,7 @@ def _refine(robot, path, friction, s, H, a, b, c, v, U0, L0, S, vcap, azero, cst
     zero = np.zeros_like(margin)
     for k in range(1, _REFINE_ITER + 1):
         alt = _margin_solve(a, b, c, v, U0 - mu, L0 + md, S, vcap, azero, cst, H, zero, x0,
-                            x_end)
+                            x_end, brk)
         if alt is None:
             return None
         xn, u0n, u1n = alt[0], alt[1], alt[2]

@@ -314,7 +314,53 @@ def _limits(robot, tau_min, tau_max, qd_max):
     return np.asarray(tmin, float), np.asarray(tmax, float), np.asarray(vmax, float)
 
 
-def _margin_solve(a, b, c, v, U0, L0, S, vcap, azero, cst, H, margin, x0, x_end):
+#: Half-width of the segment put across each break of ``path.breaks``, relative to the
+#: path length: its two ends carry the coefficients of the two sides of the jump.
+BREAK_HALF_WIDTH = 1e-7
+
+
+def _with_breaks(s: np.ndarray, breaks) -> tuple[np.ndarray, np.ndarray]:
+    """The grid ``s`` with a point just before and just after every break.
+
+    Where ``q''`` jumps (``path.breaks``) the torque coefficients ``b`` jump, so no
+    ordinary segment may straddle it: its in-segment margin would cover the whole jump.
+    Each break gets a segment of length ``2 eps`` (``eps = BREAK_HALF_WIDTH · length``)
+    whose ends are evaluated on either side; grid points closer than ``2 eps`` are moved
+    out. Returns ``(s, jump)``, ``jump`` shape (N,) marking those segments.
+    """
+    length = float(s[-1])
+    eps = BREAK_HALF_WIDTH * length
+    b = np.asarray(breaks, dtype=float).ravel()
+    b = np.unique(b[(b > 3 * eps) & (b < length - 3 * eps)])
+    if b.size == 0:
+        return s, np.zeros(s.size - 1, dtype=bool)
+    inner = np.ones(s.size, dtype=bool)
+    inner[[0, -1]] = False
+    near = (np.abs(s[:, None] - b[None, :]) < 2 * eps).any(axis=1) & inner
+    s2 = np.unique(np.concatenate([s[~near], b - eps, b + eps]))
+    jump = np.zeros(s2.size - 1, dtype=bool)
+    jump[np.searchsorted(s2, b - eps)] = True
+    return s2, jump
+
+
+def _margins(x, u0, u1, xcap, H, A, B, Cg, V, U, L, azero, safety, prior, jump=None):
+    """:func:`margin_kernel` on each smooth stretch between the break segments ``jump``
+    (which get none: they are ``2 eps`` long and their ends carry each side's torque)."""
+    if jump is None or not jump.any():
+        return margin_kernel(x, u0, u1, xcap, H, A, B, Cg, V, U, L, azero, safety, prior)
+    out = np.zeros(A.shape)
+    cuts = np.flatnonzero(jump)
+    for p0, p1 in zip(np.r_[0, cuts + 1], np.r_[cuts, H.size], strict=True):
+        if p1 <= p0:
+            continue
+        pt, sg = slice(p0, p1 + 1), slice(p0, p1)
+        out[pt] = np.maximum(out[pt], margin_kernel(
+            x[pt], u0[sg], u1[sg], xcap[pt], H[sg], A[pt], B[pt], Cg[pt], V[pt], U[pt], L[pt],
+            azero, safety, prior))
+    return out
+
+
+def _margin_solve(a, b, c, v, U0, L0, S, vcap, azero, cst, H, margin, x0, x_end, jump=None):
     """One solve with the given margin: ``(x, u0, u1, bound, n_bisect)``, or None."""
     U = U0 - margin
     L = L0 + margin
@@ -337,7 +383,7 @@ def _margin_solve(a, b, c, v, U0, L0, S, vcap, azero, cst, H, margin, x0, x_end)
     u0, u1 = segment_accels(a, b, v, U, L, azero, cst, x, H)
     if speed_dips(x, u0, u1, H).any():
         return None
-    bound = margin_kernel(x, u0, u1, xcap, H, a, b, c, v, U0, L0, azero, 1.0, False) + 1e-12 * S
+    bound = _margins(x, u0, u1, xcap, H, a, b, c, v, U0, L0, azero, 1.0, False, jump) + 1e-12 * S
     return x, u0, u1, bound, nbis
 
 

@@ -48,6 +48,12 @@ class TimeOptimalResult:
     sdd_end : ndarray, shape (N,), optional
         Path acceleration at the end of each segment (m/s²); it varies linearly in ``s``
         between ``sdd`` and ``sdd_end`` (None: constant ``sdd``).
+    break_segments : ndarray of bool, shape (N,), optional
+        The ``2e-7 · length`` segments put across the path's breaks (``path.breaks``,
+        where ``q''`` jumps). A sample inside one is taken at its nearer end, with that
+        end's path acceleration: the path acceleration jumps there, and each end's
+        torque is the one checked against the limits (the sample moves by at most
+        ``1e-7 · length`` along the path).
     """
 
     s: np.ndarray
@@ -63,6 +69,7 @@ class TimeOptimalResult:
     friction: bool = True
     stats: dict = field(default_factory=dict)
     sdd_end: np.ndarray | None = None
+    break_segments: np.ndarray | None = None
 
     @property
     def n_grid(self) -> int:
@@ -95,6 +102,12 @@ class TimeOptimalResult:
         u1 = self.sdd if self.sdd_end is None else self.sdd_end
         s, sd, u = sample_kernel(i.astype(np.int64), tau, self.s, self.sd**2, self.sdd, u1,
                                  np.diff(self.s))
+        if self.break_segments is not None and self.break_segments.any():
+            inside = self.break_segments[i]
+            end = inside & (s >= 0.5 * (self.s[i] + self.s[i + 1]))
+            s = np.where(inside, np.where(end, self.s[i + 1], self.s[i]), s)
+            sd = np.where(inside, np.where(end, self.sd[i + 1], self.sd[i]), sd)
+            u = np.where(inside, np.where(end, u1[i], self.sdd[i]), u)
         before = t < 0.0
         after = (t >= self.duration) if self.sd[-1] == 0.0 else (t > self.duration)
         sd = np.where(before, self.sd[0], np.where(after, self.sd[-1], sd))
