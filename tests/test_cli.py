@@ -242,3 +242,26 @@ def test_warnings_of_a_command_are_one_line(monkeypatch, capsys):
     assert main(["plan", "x.toml", "--out", "o.csv"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["preshape plan: warning: joint 2: returning no preshaping for it"]
+
+
+@pytest.mark.parametrize("command", ["plan", "learn", "demo"])
+def test_unwritable_output_is_a_one_line_error_before_any_work(tmp_path, capsys, command):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    out = blocker / ("o.csv" if command == "plan" else "o.json")
+    argv = {"plan": ["plan", str(TWO_LINK), "--out", str(out)],
+            "learn": ["learn", str(TWO_LINK), "--out", str(out), "--quiet"],
+            "demo": ["demo", "--quick", "--out", str(blocker / "demo")]}[command]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot write there" in err[0] and "Traceback" not in err[0]
+    assert blocker.read_text() == "not a folder"
+
+
+def test_plot_extension_and_zero_dt_are_refused(tmp_path, capsys):
+    assert main(["plan", str(TWO_LINK), "--out", str(tmp_path / "o.csv"), "--plot",
+                 str(tmp_path / "p.jpg")]) == 2
+    assert "--plot" in capsys.readouterr().err
+    assert main(["plan", str(TWO_LINK), "--out", str(tmp_path / "o.csv"), "--dt", "0"]) == 2
+    assert "dt" in capsys.readouterr().err
+    assert not (tmp_path / "o.csv").exists()

@@ -92,6 +92,11 @@ def main(argv: list[str] | None = None) -> int:
     except PreshapeError as exc:
         print(f"preshape {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:   # a file that could not be read or written after the checks
+        name = f" {exc.filename}" if exc.filename else ""
+        print(f"preshape {args.command}: error: cannot access{name} ({exc.strerror or exc})",
+              file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"preshape {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -106,22 +111,41 @@ def _one_line_warning(command: str):
     return show
 
 
-def _check_out(path: str, exts=(".csv", ".json")) -> Path:
+def _check_out(path: str, exts=(".csv", ".json"), flag: str = "--out") -> Path:
+    """``path`` as an output file: its extension, and that its folder takes a new file —
+    checked before any plant run, so that no run is spent on an output that cannot be
+    written (the folder is created if missing)."""
+    import tempfile
+
     from .exceptions import InputError
 
     p = Path(path)
     if p.suffix.lower() not in exts:
-        raise InputError(f"--out {path}: extension must be one of {', '.join(exts)}")
+        raise InputError(f"{flag} {path}: extension must be one of {', '.join(exts)}")
+    if p.is_dir():
+        raise InputError(f"{flag} {path}: is a directory")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=p.parent, prefix=f".{p.name}.", delete=True):
+            pass
+    except OSError as exc:
+        raise InputError(f"{flag} {path}: cannot write there ({exc.strerror or exc})") from None
     return p
+
+
+def _check_plot(path: str | None) -> None:
+    if path is not None:
+        _check_out(path, (".png",), "--plot")
 
 
 def _plan(args) -> int:
     from . import scenario
 
     out = _check_out(args.out)
+    _check_plot(args.plot)
     sc = scenario.load(args.scenario)
     result = sc.plan()
-    traj = result.trajectory(args.dt or sc.dt)
+    traj = result.trajectory(sc.dt if args.dt is None else args.dt)
     traj.save(out)
     print(f"planned {sc.name}: duration {result.duration:.4f} s on {sc.n_grid} grid points -> {out}")
     if args.plot:
@@ -137,6 +161,9 @@ def _run(args) -> int:
     from .trajectory import Trajectory, atomic_write_text
 
     out = _check_out(args.out)
+    _check_plot(args.plot)
+    mpath = _check_out(args.metrics, (".json",), "--metrics") if args.metrics else \
+        _check_out(str(out.with_suffix(".metrics.json")), (".json",), "--metrics")
     sc = scenario.load(args.scenario)
     plant = sc.plant()
     reference = Trajectory.load(args.reference, n_joints=sc.robot.n_joints)
@@ -148,7 +175,6 @@ def _run(args) -> int:
     run = plant.run(reference)
     run.save(out)
     m = metrics.evaluate(run, desired, robot=sc.robot, path=sc.path)
-    mpath = Path(args.metrics) if args.metrics else out.with_suffix(".metrics.json")
     atomic_write_text(mpath, json.dumps(m.to_dict(), indent=2))
     d = m.to_dict()
     print(f"run -> {out}; metrics -> {mpath}")
@@ -213,9 +239,10 @@ def _learn(args) -> int:
     from . import scenario
     from .learning import learn_scenario
 
-    out = Path(args.out)
-    sc = scenario.load(args.scenario)
+    out = _check_out(args.out, (".json",))
     log = args.log or str(out.with_suffix(".trials.jsonl"))
+    _check_out(log, (".jsonl", ".json", ".log", ".txt"), "--log")
+    sc = scenario.load(args.scenario)
     result = learn_scenario(
         sc, log=log, budget=args.budget, identify=args.identify, progress=not args.quiet, figures=args.figures
     )
@@ -228,6 +255,7 @@ def _learn(args) -> int:
 def _demo(args) -> int:
     from .demo import run_demo
 
+    _check_out(str(Path(args.out) / "results.json"), (".json",))   # before the 10 s of work
     run_demo(Path(args.out), quick=args.quick)
     return 0
 
