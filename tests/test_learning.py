@@ -742,3 +742,19 @@ def test_task_space_choice_takes_the_lowest_tool_point_ise_never_above_no_presha
     assert res.chosen_trial == int(np.argmin(ises))
     assert ises[res.chosen_trial] < ises[0]
     assert any("task-space cost" in m for m in res.messages)
+
+
+def test_learn_scenario_default_structure_follows_the_preshape_model_else_pd():
+    from pathlib import Path
+
+    from preshape import scenario
+    from preshape.learning import learn_scenario
+
+    ex = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+    sc = scenario.load(ex / "two_link_line.toml")          # [plant] PD, no [preshape]
+    sc.learn_table = {"budget": 2}
+    assert sc.controller_model() is None
+    assert type(learn_scenario(sc, progress=False).controller) is ctl.PD
+    sc = scenario.load(ex / "mujoco_two_link.toml")        # [preshape] servo
+    sc.learn_table = {"budget": 2}
+    assert type(learn_scenario(sc, progress=False).controller) is ctl.PositionServo

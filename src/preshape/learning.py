@@ -587,7 +587,8 @@ def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = 
     ----------
     sc : preshape.scenario.Scenario
         Gives the desired trajectory (its time-optimal plan at ``plan.dt``), the plant,
-        and the ``[learn]`` table: ``structure`` (pd, servo, pid, dda_cascade),
+        and the ``[learn]`` table: ``structure`` (pd, servo, pid, dda_cascade; default:
+        the type of ``[preshape].controller`` when it is one of these, else pd),
         ``initial`` (a table of per-joint values, ``"nominal"`` or ``"from_run"``),
         ``budget``, ``friction``, ``choose`` (``"joint"``: never worse on any joint, the
         default; ``"task"``: by the tool-point error, ``task_robot`` of :func:`learn`).
@@ -615,7 +616,9 @@ def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = 
         if key not in _LEARN_KEYS:
             raise ScenarioError(f"{sc.source}: learn.{key}: unknown field; expected one of "
                                 f"{', '.join(_LEARN_KEYS)}")
-    kind = table.get("structure", "dda_cascade")
+    model = sc.controller_model()
+    # default structure: that of the [preshape] controller model, else a PD
+    kind = table.get("structure", _TYPES.get(type(model).__name__, "pd"))
     if kind not in _STRUCTURES:
         raise ScenarioError(f"{sc.source}: learn.structure: expected one of "
                             f"{', '.join(_STRUCTURES)}, got {kind!r}")
@@ -625,7 +628,6 @@ def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = 
     desired = sc.plan().trajectory(sc.dt)
     plant = sc.plant()
     n = desired.n_joints
-    model = sc.controller_model()
     initial = table.get("initial")
     if isinstance(model, _STRUCTURES[kind]):
         template = model
