@@ -72,7 +72,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--identify", action="store_true", help="start from identification on the no-preshaping run"
     )
-    s.add_argument("--figures", help="directory for the cost-map figure (runs a dense map: many plant runs)")
+    s.add_argument("--figures", help="directory for a cost map per joint around the learned gains: "
+                   "13 x 13 = 169 more plant runs per joint, beyond --budget (real runs on a real robot)")
     s.add_argument("--quiet", action="store_true", help="no progress output")
 
     s = sub.add_parser("demo", help="reproduce the paper's experiments in simulation")

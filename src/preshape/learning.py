@@ -662,7 +662,8 @@ def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = 
     if figures is not None:
         from .learning_studies import _cost_map_figures
 
-        _cost_map_figures(plant, desired, template, result, figures, friction=friction)
+        _cost_map_figures(plant, desired, template, result, figures, friction=friction,
+                          progress=progress)
     return result
 
 

@@ -16,6 +16,7 @@ time is axis 0, shape ``(n_samples, n_joints)``.
 
 from __future__ import annotations
 
+import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -378,7 +379,7 @@ def choose_structure(plant, desired: Trajectory, candidates, *, budget: int = 15
 
 
 def _cost_map_figures(plant, desired: Trajectory, structure, result, figures, *,
-                      friction=None) -> None:
+                      friction=None, progress: bool = True) -> None:
     """A cost map per joint around ``result.params`` (``preshape learn --figures``).
 
     13 x 13 plant runs per joint, 1/4 to 4 times the learned (Kp, Kv), with the search
@@ -389,8 +390,12 @@ def _cost_map_figures(plant, desired: Trajectory, structure, result, figures, *,
 
     out = Path(figures)
     out.mkdir(parents=True, exist_ok=True)
-    for j in range(desired.n_joints) if structure.param_names == ("kp", "kv") else ():
+    joints = range(desired.n_joints) if structure.param_names == ("kp", "kv") else ()
+    for j in joints:
         grid = np.geomspace(0.25, 4.0, 13)
+        if progress:
+            print(f"learn: cost map of {joint_name(j)} ({len(joints)} maps): {grid.size ** 2} plant "
+                  "runs beyond the learning budget", file=sys.stderr, flush=True)
         cm = cost_map(plant, desired, structure, j, result.params["kp"][j] * grid,
                       result.params["kv"][j] * grid, others=result, friction=friction)
         ax = plot_cost_map(cm, result)
