@@ -566,9 +566,25 @@ budget = 15
     sc.learn_table["choose"] = "tool"
     with pytest.raises(InputError, match="learn.choose"):
         learn_scenario(sc, budget=2, progress=False)
+    for key, bad, field in (("friction", {"preset": "foo"}, "learn.friction.preset"),
+                            ("friction", {"viscus": [1, 1]}, "learn.friction.viscus"),
+                            ("budget", 2.5, "learn.budget"), ("initial", {"kp": "a"}, "learn.initial.kp"),
+                            ("initial", "best", "learn.initial")):
+        bad_table = {**sc.learn_table, "choose": "joint", key: bad}
+        with pytest.raises(InputError, match=field.replace(".", r"\.")):
+            learn_scenario(_with_table(sc, bad_table), budget=2, progress=False)
+    sc.learn_table["choose"] = "joint"
     sc.learn_table["bogus"] = 1
     with pytest.raises(InputError, match="learn.bogus"):
         learn_scenario(sc, budget=2, progress=False)
+
+
+def _with_table(sc, table):
+    import copy
+
+    other = copy.copy(sc)
+    other.learn_table = table
+    return other
 
 
 def test_a_failed_plant_run_counts_as_infinite_and_is_logged(tmp_path):

@@ -576,7 +576,6 @@ def _by_task_cost(prob: _Problem, robot, chosen: Trial, messages: list) -> Trial
 # --------------------------------------------------------------- scenario
 #: ``[learn].structure`` of a scenario -> controller class (the scenario ``type`` names)
 _STRUCTURES = {kind: getattr(ctl, name) for name, kind in _TYPES.items()}
-_LEARN_KEYS = ("structure", "initial", "budget", "friction", "choose")
 
 
 def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = False,
@@ -607,51 +606,38 @@ def learn_scenario(sc, *, log=None, budget: int | None = None, identify: bool = 
         Directory for a cost map per joint around the learned parameters (13 x 13 plant
         runs each) with the search path, ``cost_map_joint<j>.png``.
     """
-    from .exceptions import ScenarioError
     from .identification import identify as identify_run
-    from .robots.base import Friction
+    from .scenario import _Fields, _friction
 
-    table = dict(sc.learn_table or {})
-    for key in table:
-        if key not in _LEARN_KEYS:
-            raise ScenarioError(f"{sc.source}: learn.{key}: unknown field; expected one of "
-                                f"{', '.join(_LEARN_KEYS)}")
+    f = _Fields(dict(sc.learn_table or {}), "learn", str(sc.source))
+    n = sc.robot.n_joints
     model = sc.controller_model()
     # default structure: that of the [preshape] controller model, else a PD
-    kind = table.get("structure", _TYPES.get(type(model).__name__, "pd"))
-    if kind not in _STRUCTURES:
-        raise ScenarioError(f"{sc.source}: learn.structure: expected one of "
-                            f"{', '.join(_STRUCTURES)}, got {kind!r}")
-    choose = table.get("choose", "joint")
-    if choose not in ("joint", "task"):
-        raise ScenarioError(f"{sc.source}: learn.choose: expected 'joint' or 'task', got {choose!r}")
+    kind = f.str("structure", _TYPES.get(type(model).__name__, "pd"), choices=set(_STRUCTURES))
+    names = _STRUCTURES[kind].param_names
+    choose = f.str("choose", "joint", choices={"joint", "task"})
+    table_budget = f.num("budget", 15, positive=True, integer=True)
+    budget = table_budget if budget is None else budget
+    initial = f.get("initial")
+    if isinstance(initial, str):
+        initial = f.str("initial", choices={"nominal", "from_run"})
+    elif isinstance(initial, dict):
+        fi = f.sub("initial")
+        initial = {name: fi.vec(name, n, positive=True) for name in names if fi.has(name)}
+        fi.check_unknown()
+    elif initial is not None:
+        f.fail("initial", f"expected a table of per-joint values or 'nominal'/'from_run', got {initial!r}")
+    friction = _friction(f.sub("friction"), n)
+    f.check_unknown()
     desired = sc.plan().trajectory(sc.dt)
     plant = sc.plant()
-    n = desired.n_joints
-    initial = table.get("initial")
     if isinstance(model, _STRUCTURES[kind]):
         template = model
     elif kind == "dda_cascade":
         template = ctl.DDACascade.paper(dt=plant.dt)
     else:
-        ones = {name: np.ones(n) for name in _STRUCTURES[kind].param_names}
-        template = _STRUCTURES[kind](**ones, dt=plant.dt)
+        template = _STRUCTURES[kind](**{name: np.ones(n) for name in names}, dt=plant.dt)
         initial = "from_run" if initial is None else initial
-    if initial is not None and not isinstance(initial, (dict, str)):
-        raise ScenarioError(f"{sc.source}: learn.initial: expected a table or 'nominal'/"
-                            f"'from_run', got {initial!r}")
-    fr = table.get("friction")
-    friction = None
-    if isinstance(fr, dict) and fr.get("preset") == "dda":
-        from .robots.presets import dda_friction
-
-        friction = dda_friction()
-    elif isinstance(fr, dict):
-        friction = Friction.make(n, coulomb=fr.get("coulomb", 0.0), viscous=fr.get("viscous", 0.0))
-    elif fr is not None:
-        raise ScenarioError(f"{sc.source}: learn.friction: expected {{ preset = \"dda\" }} or "
-                            f"{{ coulomb = [...], viscous = [...] }}, got {fr!r}")
-    budget = int(table.get("budget", 15) if budget is None else budget)
     baseline = None
     if identify:
         baseline = plant.run(desired)

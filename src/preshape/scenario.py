@@ -239,11 +239,13 @@ def _friction(f: _Fields | None, n: int):
 
     if f is None:
         return None
-    return (
+    fr = (
         Friction.make(n, coulomb=f.vec("coulomb", n, 0.0), viscous=f.vec("viscous", n, 0.0))
         if not f.has("preset")
         else {"dda": presets.dda_friction}[f.str("preset", choices={"dda"})]()
     )
+    f.check_unknown()
+    return fr
 
 
 def build_robot(f: _Fields):
