@@ -265,3 +265,14 @@ def test_plot_extension_and_zero_dt_are_refused(tmp_path, capsys):
     assert main(["plan", str(TWO_LINK), "--out", str(tmp_path / "o.csv"), "--dt", "0"]) == 2
     assert "dt" in capsys.readouterr().err
     assert not (tmp_path / "o.csv").exists()
+
+
+def test_missing_gain_and_bare_friction_word_are_named():
+    from preshape.exceptions import ScenarioError
+    from preshape.scenario import parse_controller, parse_friction
+
+    with pytest.raises(ScenarioError, match=r"--controller: controller\.kv: missing \(required\)"):
+        parse_controller("pd:kp=300,120", 2)
+    with pytest.raises(ScenarioError, match="--friction 'foo'"):
+        parse_friction("foo", 2)
+    assert parse_friction("dda", 2) is not None

@@ -73,9 +73,12 @@ class _Fields:
             self.fail(key, f"expected a whole number, got {v!r}")
         return int(v) if integer else float(v)
 
-    def vec(self, key: str, n: int | None = None, default=None, positive=False) -> np.ndarray | None:
+    def vec(self, key: str, n: int | None = None, default=None, positive=False,
+            required=False) -> np.ndarray | None:
         v = self.get(key, default)
         if v is None:
+            if required:
+                self.fail(key, "missing (required)")
             return None
         if isinstance(v, (int, float)) and not isinstance(v, bool) and n is not None:
             v = [v] * n
@@ -442,15 +445,17 @@ def build_controller(f: _Fields, n: int, dt_default: float):
         dt = None
     if kind == "pd":
         ctrl = C.PD(
-            f.vec("kp", n, positive=True),
-            f.vec("kv", n, positive=True),
+            f.vec("kp", n, positive=True, required=True),
+            f.vec("kv", n, positive=True, required=True),
             dt=dt,
             derivative=f.str("derivative", "difference", choices={"difference", "velocity"}),
         )
     elif kind == "servo":
-        ctrl = C.PositionServo(f.vec("kp", n, positive=True), f.vec("kv", n), dt=dt)
+        ctrl = C.PositionServo(f.vec("kp", n, positive=True, required=True),
+                               f.vec("kv", n, required=True), dt=dt)
     elif kind == "pid":
-        ctrl = C.PID(f.vec("kp", n, positive=True), f.vec("ki", n), f.vec("kd", n), dt=dt)
+        ctrl = C.PID(f.vec("kp", n, positive=True, required=True), f.vec("ki", n, required=True),
+                     f.vec("kd", n, required=True), dt=dt)
     elif kind == "dda_paper":
         ctrl = C.DDACascade.paper(dt=dt)
     elif kind == "dda_cascade":
@@ -640,8 +645,6 @@ def parse_friction(spec: str, n_joints: int):
     Friction
     """
     table = {"preset": "dda"} if spec.strip() == "dda" else _inline_table(spec, "--friction")
-    table.pop("type", None)
-    f = _Fields(table, "friction", "--friction")
-    fr = _friction(f, n_joints)
-    f.check_unknown()
-    return fr
+    if "type" in table:   # a bare word other than 'dda'
+        raise ScenarioError(f"--friction {spec!r}: expected 'dda' or 'coulomb=...:viscous=...'")
+    return _friction(_Fields(table, "friction", "--friction"), n_joints)
