@@ -236,3 +236,16 @@ def test_substituted_values_are_not_substituted_again(tmp_path):
     run_dir = p.new_run_dir()
     assert p.argv(run_dir) == ["robot", str(run_dir / "reference.csv"), f"--dir={run_dir}", "2"]
     assert "{output}" in p.argv(run_dir)[1]
+
+
+def test_the_rest_position_q0_reaches_the_robot_program(tmp_path):
+    """A preshaped reference starts away from where the robot rests (``meta["q0"]``):
+    the reference file says where (``# q0:``), and the fake robot starts there."""
+    base = reference()
+    q0 = base.q[0] - np.array([0.02, -0.01])
+    ref = Trajectory(base.t, base.q, base.qd, meta={"q0": q0.tolist()})
+    run = plant(tmp_path, fake()).run(ref)
+    sent = Trajectory.from_csv(Path(run.meta["run_dir"]) / "reference.csv", n_joints=2)
+    np.testing.assert_allclose(sent.meta["q0"], q0)
+    np.testing.assert_allclose(run.q[0], q0, atol=1e-12)
+    np.testing.assert_allclose(plant(tmp_path, fake()).run(base).q[0], base.q[0], atol=1e-12)

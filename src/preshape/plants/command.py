@@ -154,7 +154,11 @@ class CommandPlant(Plant):
             The command failed, timed out, or wrote a missing or malformed run.
         """
         ref = self.reference_on_grid(reference)
-        ref = Trajectory(ref.t, ref.q, ref.qd, meta={"dt": self.dt, "n_joints": self.n_joints})
+        # where the robot must rest before the run (a preshaped reference starts away from
+        # it: the desired start x_d(0)), for the robot program: a "# q0: [...]" line
+        q0 = [float(v) for v in self.initial_position(reference)]
+        ref = Trajectory(ref.t, ref.q, ref.qd,
+                         meta={"dt": self.dt, "n_joints": self.n_joints, "q0": q0})
         run_dir = self.new_run_dir()
         ref_path, out_path = run_dir / "reference.csv", run_dir / "run.csv"
         ref.to_csv(ref_path)
