@@ -16,7 +16,10 @@ from .exceptions import PreshapeError
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="preshape", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="preshape",
+        description="Time-optimal trajectories and trajectory preshaping for robots under their "
+        "own controllers (plan, run, shape, learn, demo).")
     from . import __version__
 
     p.add_argument("--version", action="version", version=f"preshape {__version__}")
@@ -34,7 +37,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", metavar="PNG", help="draw speed profile, tip speed and torques")
 
     s = sub.add_parser("run", help="run a reference through the scenario's plant")
-    s.add_argument("scenario")
+    s.add_argument("scenario", help="scenario file (TOML) whose [plant] runs the reference")
     s.add_argument(
         "--reference", required=True, help="reference trajectory sent to the controller (.csv/.json)"
     )
@@ -53,7 +56,8 @@ def _parser() -> argparse.ArgumentParser:
         "--controller",
         required=True,
         help="controller model: a TOML file with a [controller] table, a learned PARAMS.json, "
-        "or inline TYPE[:key=v1,v2...] e.g. 'pd:kp=300,120:kv=5,1:dt=0.001' or 'dda_paper'",
+        "or inline TYPE[:key=v1,v2...] e.g. 'pd:kp=300,120:kv=5,1:dt=0.001' or 'dda_paper' "
+        "(without dt a digital law at 1 ms; dt=continuous for a continuous one)",
     )
     s.add_argument(
         "--friction", help="augment nominal torques by friction: 'dda' or 'coulomb=1,1:viscous=0.4,0.4'"
@@ -65,7 +69,7 @@ def _parser() -> argparse.ArgumentParser:
     )
 
     s = sub.add_parser("learn", help="learn preshaping parameters from runs of the scenario's plant")
-    s.add_argument("scenario")
+    s.add_argument("scenario", help="scenario file (TOML) with [plant] and, optionally, [learn]")
     s.add_argument("--out", required=True, help="learned parameters (JSON)")
     s.add_argument("--log", help="JSON-lines trial log (resumes if it exists; default: PARAMS.trials.jsonl)")
     s.add_argument("--budget", type=int, default=None, help="maximum number of plant runs (trials)")

@@ -249,7 +249,8 @@ class _Problem:
                     logged.get("preshaped") != mask.tolist():
                 raise InputError(f"log {self.log.path}: trial {index} has parameters "
                                  f"{logged.get('params')}, this learning asks {params}: "
-                                 "the log belongs to other settings")
+                                 "the log belongs to other settings (give another log path, or "
+                                 "delete this one to start afresh)")
             lq = logged["run"]["q"]
             q = np.full((self.tk.size, self.nj), np.nan) if lq is None else np.asarray(lq, float)
             stamp, replayed = logged["time"], True

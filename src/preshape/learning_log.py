@@ -322,7 +322,8 @@ class _TrialLog:
             if old.get(key) != header[key]:
                 raise InputError(f"log {self.path}: header field {key!r} is {old.get(key)!r}, "
                                  f"this learning has {header[key]!r}: the log belongs to another "
-                                 "problem")
+                                 "problem (give another log path, e.g. --log NEW.jsonl, or delete "
+                                 "this one to start afresh)")
         self.trials = [r for r in records[1:] if r.get("kind") == "trial"]
         if len(self.trials) != len(records) - 1:
             raise InputError(f"log {self.path}: unknown record kind after the header")

@@ -611,6 +611,9 @@ def parse_controller(spec: str, n_joints: int, dt_default: float = 1e-3):
     import json
 
     p = Path(spec)
+    if p.exists() and p.suffix.lower() not in (".toml", ".json"):
+        raise ScenarioError(f"--controller {spec}: expected a .toml file with a [controller] table "
+                            "or a learned-parameters .json")
     if p.suffix.lower() in (".toml", ".json") or p.exists():
         try:
             text = p.read_text()
