@@ -127,10 +127,10 @@ from .robots.base import Robot
 from . import timeopt_kernels as _k
 from .timeopt_grid import (
     _TOL, _adapted_grid, _check_args, _limits, _margin_solve, _plain_solve, _point_message,
-    _margins, _prepare, _row_any, _row_max, _scales, _stage_message, _subsample, _where,
-    _with_breaks,
-    path_coefficients, segment_accels, segment_times, sliding_max, speed_dips,
+    _prepare, _row_any, _row_max, _scales, _stage_message, _subsample, _where,
+    path_coefficients, segment_accels, segment_times, speed_dips,
 )
+from .timeopt_margins import _margins, _with_breaks, sliding_max
 
 from .timeopt_result import TimeOptimalResult  # re-exported
 
