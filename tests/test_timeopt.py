@@ -536,3 +536,44 @@ def test_polyline_blends_converged_and_feasible_across_the_curvature_jumps(point
     traj = res.sample(np.unique(t))
     tau = robot.inverse_dynamics(traj.q, traj.qd, traj.qdd, friction=True)
     assert res.torque_violation(traj.copy(tau=tau)) <= 1e-6
+
+
+@pytest.mark.parametrize("radius, n_grid", [(1e-4, 1000), (0.005, 100), (0.01, 50)])
+def test_short_blends_get_enough_segments_for_their_margins(radius, n_grid):
+    """A blend shorter than a grid segment once got a single segment and no margin (1.3 %
+    over the limits at radius 1e-4 m, n_grid 1000): every smooth stretch now has at least
+    MIN_STRETCH_SEGMENTS segments."""
+    from preshape.curves import Polyline
+    from preshape.paths import CartesianPath
+    from preshape.robots import presets
+    from preshape.timeopt_margins import MIN_STRETCH_SEGMENTS
+
+    robot = presets.two_link_arm()
+    path = CartesianPath(robot, Polyline([[0.6, -0.2], [0.5, 0.2], [0.2, 0.5]], radius))
+    res = timeopt.solve(robot, path, n_grid=n_grid)
+    b = path.breaks
+    assert np.count_nonzero((res.s > b[0]) & (res.s < b[1])) >= MIN_STRETCH_SEGMENTS + 1
+    assert res.max_violation(1e-5) <= 1e-6
+
+
+def test_the_path_acceleration_jumps_across_a_break_even_on_a_grid_point():
+    """An S-curve whose two blends meet: on a uniform grid with an even n_grid a grid point
+    falls on the middle break. Its break segment once got a constant path acceleration
+    (1.5 % slower, not shrinking with n_grid); it must stay free to jump."""
+    from preshape.curves import Polyline
+    from preshape.paths import CartesianPath
+    from preshape.robots import presets
+
+    robot = presets.two_link_arm()
+    P = np.array([[0.6, -0.3], [0.6, 0.0], [0.4, 0.15], [0.4, 0.45]])
+    d = np.diff(P, axis=0)
+    L = np.linalg.norm(d, axis=1)
+    u = d / L[:, None]
+    tn = [np.tan(np.arccos(u[i] @ u[i + 1]) / 2) for i in (0, 1)]
+    path = CartesianPath(robot, Polyline(P, L[1] / sum(tn) * (1 - 1e-13)))
+    fine = timeopt.solve(robot, path, n_grid=20000).duration
+    for n in (1000, 1001):
+        res = timeopt.solve(robot, path, n_grid=n, grid="uniform")
+        assert fine <= res.duration <= fine * (1 + 1e-3)
+        k = res.break_segments
+        assert k is not None and np.all(np.abs(res.sdd_end[k] - res.sdd[k]) > 1.0)

@@ -244,6 +244,7 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
     a, b, c, v = fi["a"], fi["b"], fi["c"], fi["v"]
     U0, L0, vcap, azero = fi["U0"], fi["L0"], fi["vcap"], fi["azero"]
     cst = _k.const_segments(a, azero)  # segments kept at a constant path acceleration
+    cst &= ~brk                        # ... never a break segment: u jumps there
     # first margin: from the coarse solution (widened over a few points) so that one
     # fine solve usually suffices; without one, an a priori bound where it is small
     if xc is None:
@@ -271,7 +272,7 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
         # accelerations shrinks to a point there, and a linear one swings)
         near = switch[:-1] | switch[1:] | co["touch"][:-1] | co["touch"][1:]
         j = np.clip(np.searchsorted(sc, 0.5 * (s[:-1] + s[1:])) - 1, 0, uc.size - 1)
-        cst |= near[j]
+        cst |= near[j] & ~brk
         spread = np.where(cst, 0.0, spread[j])
         u_mid = np.diff(x_est) / (2 * H)
         est = _margins(x_est, u_mid - 0.5 * spread, u_mid + 0.5 * spread, vcap, H,
@@ -339,7 +340,7 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000, tau_min=None, ta
             wide |= (~cst & (short[:-1] | short[1:])
                      & (swing | (np.maximum(rel[:-1], rel[1:]) > _LINEAR_MAX)))
         if wide.any() and solves < _MAX_SOLVES:
-            cst |= wide
+            cst |= wide & ~brk
             pts = np.zeros(N + 1, bool)
             pts[:-1] |= wide
             pts[1:] |= wide

@@ -15,6 +15,9 @@ from numba import njit
 
 from .timeopt_kernels import BIG
 
+#: Fewest segments on each smooth stretch between breaks: the chord bound of the margins
+#: needs neighbouring segments to see how the coefficients bend.
+MIN_STRETCH_SEGMENTS = 8
 #: Half-width of the segment put across each break of ``path.breaks``, relative to the
 #: path length: its two ends carry the coefficients of the two sides of the jump.
 BREAK_HALF_WIDTH = 1e-7
@@ -27,18 +30,29 @@ def _with_breaks(s: np.ndarray, breaks) -> tuple[np.ndarray, np.ndarray]:
     ordinary segment may straddle it: its in-segment margin would cover the whole jump.
     Each break gets a segment of length ``2 eps`` (``eps = BREAK_HALF_WIDTH · length``)
     whose ends are evaluated on either side; grid points closer than ``2 eps`` are moved
-    out. Returns ``(s, jump)``, ``jump`` shape (N,) marking those segments.
+    out, and a smooth stretch with fewer than :data:`MIN_STRETCH_SEGMENTS` segments (a
+    short blend) gets evenly spaced points added. Returns ``(s, jump)``, ``jump`` shape
+    (N,) marking those segments.
     """
     length = float(s[-1])
     eps = BREAK_HALF_WIDTH * length
     b = np.asarray(breaks, dtype=float).ravel()
     b = np.unique(b[(b > 3 * eps) & (b < length - 3 * eps)])
+    b = b[np.r_[True, np.diff(b) > 3 * eps]] if b.size else b   # a piece shorter than that: one break
     if b.size == 0:
         return s, np.zeros(s.size - 1, dtype=bool)
     inner = np.ones(s.size, dtype=bool)
     inner[[0, -1]] = False
     near = (np.abs(s[:, None] - b[None, :]) < 2 * eps).any(axis=1) & inner
     s2 = np.unique(np.concatenate([s[~near], b - eps, b + eps]))
+    ends = np.concatenate([[0.0], np.ravel(np.column_stack([b - eps, b + eps])), [length]])
+    extra = []
+    for lo, hi in zip(ends[0::2], ends[1::2], strict=True):   # the smooth stretches
+        k = np.count_nonzero((s2 > lo) & (s2 < hi))
+        if k + 1 < MIN_STRETCH_SEGMENTS and hi > lo:
+            extra.append(np.linspace(lo, hi, MIN_STRETCH_SEGMENTS + 1)[1:-1])
+    if extra:
+        s2 = np.unique(np.concatenate([s2, *extra]))
     jump = np.zeros(s2.size - 1, dtype=bool)
     jump[np.searchsorted(s2, b - eps)] = True
     return s2, jump
