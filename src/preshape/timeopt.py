@@ -107,8 +107,12 @@ Method (reachability analysis, Pham & Pham 2018, with exact non-convex 1-D steps
   ``b`` jump): a segment of ``2e-7 · length`` is put across each break, its ends
   evaluated on either side; the in-segment margins are computed on each smooth stretch
   apart, and that segment gets none (the path acceleration jumps there, like the torque;
-  samples inside it are taken at its nearer end). Without this, a segment straddling the
-  jump needs a margin of the whole jump, beyond the limits on a tight blend.
+  samples inside it are taken at its nearer end; it is never held at a constant
+  acceleration). Each smooth stretch gets at least 8 segments (a short blend gets
+  evenly spaced points), which the chord bound needs. Without this, a segment straddling
+  the jump needs a margin of the whole jump, beyond the limits on a tight blend. On
+  random blended polylines (60 cases, a stress test): no violation at any grid size;
+  N = 1000 within 0.30 % of N = 20000 (median 0.034 %), N = 3000 within 0.044 %.
 
 Velocity limits are enforced at the grid points (``|q'| sd`` between them is not
 tightened).
