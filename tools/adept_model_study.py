@@ -43,9 +43,7 @@ def delayed_error_mm(y):
 
 
 base = delayed_error_mm(desired)
-lead_mm = 1e3 * np.linalg.norm(
-    x_d - robot.forward_kinematics(np.column_stack(
-        [np.interp(te - T, t, desired.q[:, j] + T * desired.qd[:, j]) for j in range(2)])), axis=1).max()
+lead_mm = delayed_error_mm(desired.copy(q=desired.q + T * desired.qd))
 best = min(
     (delayed_error_mm(preshape(desired, PD(kp=[k1 / 20, k2 / 300], kv=[k1, k2], dt=1e-3)).trajectory), k1, k2)
     for k1, k2 in itertools.product(np.geomspace(40, 1500, 15), np.geomspace(20, 3e3, 15))

@@ -167,8 +167,7 @@ def _run(args) -> int:
 
     out = _check_out(args.out)
     _check_plot(args.plot)
-    mpath = _check_out(args.metrics, (".json",), "--metrics") if args.metrics else \
-        _check_out(str(out.with_suffix(".metrics.json")), (".json",), "--metrics")
+    mpath = _check_out(args.metrics or str(out.with_suffix(".metrics.json")), (".json",), "--metrics")
     sc = scenario.load(args.scenario)
     plant = sc.plant()
     reference = Trajectory.load(args.reference, n_joints=sc.robot.n_joints)

@@ -315,7 +315,7 @@ def _limits(robot, tau_min, tau_max, qd_max):
     return np.asarray(tmin, float), np.asarray(tmax, float), np.asarray(vmax, float)
 
 
-def _margin_solve(a, b, c, v, U0, L0, S, vcap, azero, cst, H, margin, x0, x_end, jump=None):
+def _margin_solve(a, b, c, v, U0, L0, S, vcap, azero, cst, H, margin, x0, x_end, brk=None):
     """One solve with the given margin: ``(x, u0, u1, bound, n_bisect)``, or None."""
     U = U0 - margin
     L = L0 + margin
@@ -338,7 +338,7 @@ def _margin_solve(a, b, c, v, U0, L0, S, vcap, azero, cst, H, margin, x0, x_end,
     u0, u1 = segment_accels(a, b, v, U, L, azero, cst, x, H)
     if speed_dips(x, u0, u1, H).any():
         return None
-    bound = _margins(x, u0, u1, xcap, H, a, b, c, v, U0, L0, azero, 1.0, False, jump) + 1e-12 * S
+    bound = _margins(x, u0, u1, xcap, H, a, b, c, v, U0, L0, azero, 1.0, False, brk) + 1e-12 * S
     return x, u0, u1, bound, nbis
 
 
