@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike
 from ..exceptions import InputError
 
 if TYPE_CHECKING:
-    from scipy.interpolate import PPoly
+    from ._cubic import Pieces
 
 __all__ = ["Arc", "Curve", "Line", "Polyline", "Spline", "ThreePointArc"]
 
@@ -150,15 +150,16 @@ class ArcLengthTable:
         Increasing curve parameters where ``c`` may be non-smooth (spline knots).
     n_sub : int, optional
         Table entries per knot interval.
-    deriv : scipy.interpolate.PPoly, optional
+    deriv : preshape.paths._cubic.Pieces, optional
         ``c'(u)`` as a piecewise polynomial on the knots (faster polish).
     """
 
     def __init__(self, speed: Callable[[np.ndarray], np.ndarray], knots: np.ndarray,
-                 n_sub: int = 16, deriv: PPoly | None = None) -> None:
+                 n_sub: int = 16, deriv: Pieces | None = None) -> None:
         self.speed = speed
-        # with the derivative c'(u) as a piecewise polynomial (a scipy PPoly on the
-        # knots), the polish evaluates |c'| directly on the known knot interval
+        # with the derivative c'(u) as a piecewise polynomial on the knots (highest power
+        # first, as scipy's PPoly), the polish evaluates |c'| directly on the known knot
+        # interval
         self._dc = None if deriv is None else (np.asarray(deriv.x, float),
                                                np.asarray(deriv.c, float))
         self._n_sub = n_sub
@@ -586,8 +587,9 @@ class Polyline(_Composite):
 class Spline(Curve):
     """C2 cubic spline through ``points``, reparameterized by arc length.
 
-    The spline is a :class:`scipy.interpolate.CubicSpline` ``c(u)`` in the chord-length
-    parameter ``u`` (natural end conditions, so the ends have zero curvature). The arc
+    The spline is the cubic spline ``c(u)`` of ``scipy.interpolate.CubicSpline`` in the
+    chord-length parameter ``u`` with natural end conditions (so the ends have zero
+    curvature), computed by :func:`preshape.paths._cubic.natural_cubic`. The arc
     length ``s(u)`` is tabulated by Gauss quadrature and inverted by Newton's method; the
     derivatives with respect to ``s`` follow exactly from the chain rule,
     ``p' = c_u / |c_u|`` and ``p'' = (c_uu - (c_uu·t) t) / |c_u|²``.
@@ -599,13 +601,13 @@ class Spline(Curve):
     """
 
     def __init__(self, points: ArrayLike) -> None:
-        from scipy.interpolate import CubicSpline
+        from ._cubic import natural_cubic
 
         pts = check_points("Spline points", points, dims=(2, 3))
         self.dim = pts.shape[1]
         knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
         self.knot_points = pts
-        self._cs = CubicSpline(knots, pts, bc_type="natural")
+        self._cs = natural_cubic(knots, pts)
         d1 = self._cs.derivative(1)
         self._table = ArcLengthTable(lambda u: np.linalg.norm(d1(u), axis=-1), knots, deriv=d1)
         self.length = self._table.length

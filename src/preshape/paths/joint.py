@@ -14,11 +14,11 @@ from .curves import ArcLengthTable, as_path_parameters, check_points, interval
 class JointSpline(JointPath):
     """C2 cubic spline through joint waypoints, ``s`` ≈ joint-space arc length (rad).
 
-    The spline is a :class:`scipy.interpolate.CubicSpline` (natural end conditions) in
-    the chord-length parameter ``u`` of the waypoints (joint-space distance of the control
-    polygon), scaled so that ``s`` runs from 0 to the spline's true joint-space arc
-    length: ``s = u · L / U``. Derivatives are exact: ``q' = q_u U / L``,
-    ``q'' = q_uu (U / L)²``.
+    The spline is the cubic spline of ``scipy.interpolate.CubicSpline`` with natural end
+    conditions (:func:`preshape.paths._cubic.natural_cubic`) in the chord-length parameter
+    ``u`` of the waypoints (joint-space distance of the control polygon), scaled so that
+    ``s`` runs from 0 to the spline's true joint-space arc length: ``s = u · L / U``.
+    Derivatives are exact: ``q' = q_u U / L``, ``q'' = q_uu (U / L)²``.
 
     Parameters
     ----------
@@ -34,7 +34,7 @@ class JointSpline(JointPath):
     """
 
     def __init__(self, waypoints: ArrayLike, robot: Robot | None = None) -> None:
-        from scipy.interpolate import CubicSpline
+        from ._cubic import natural_cubic
 
         wp = check_points("JointSpline waypoints", waypoints)
         if robot is not None and wp.shape[1] != robot.n_joints:
@@ -44,8 +44,8 @@ class JointSpline(JointPath):
         self.waypoints = wp
         self.n_joints = wp.shape[1]
         knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
-        self._cs = CubicSpline(knots, wp, bc_type="natural")
-        # its cubic pieces for the compiled evaluation (the same polynomials as scipy's)
+        self._cs = natural_cubic(knots, wp)
+        # its cubic pieces for the compiled evaluation
         self._x = np.ascontiguousarray(self._cs.x, dtype=float)
         self._c = np.ascontiguousarray(self._cs.c, dtype=float)
         d1 = self._cs.derivative(1)
