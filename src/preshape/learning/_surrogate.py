@@ -10,7 +10,6 @@ Around the anchor trial of each joint the error for other parameters is predicte
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..exceptions import ControllerError, LimitError
 from ._trials import LearningProblem
@@ -22,6 +21,8 @@ RESOLUTION = 0.005
 def propose(prob: LearningProblem, anchor: np.ndarray, rho: np.ndarray, active: np.ndarray,
              a_idx: list[int], models) -> tuple[np.ndarray, np.ndarray]:
     """Minimize the surrogate of every active joint in its trust box. Returns (theta, gain)."""
+    from scipy import signal   # lazy: ~1 s to import, not needed to plan
+
     nj, m = anchor.shape
     e_a = np.stack([prob.xd[:, j] - prob.qs[a_idx[j]][:, j] for j in range(nj)], axis=1)
     z_a = np.stack([prob.ys[a_idx[j]][:, j] - prob.xd[:, j] for j in range(nj)], axis=1)
@@ -38,7 +39,7 @@ def propose(prob: LearningProblem, anchor: np.ndarray, rho: np.ndarray, active: 
         pred = np.empty(nj)
         for j in range(nj):
             b, a = models[j]
-            e = e_a[:, j] - lfilter(b, a, dz[:, j])
+            e = e_a[:, j] - signal.lfilter(b, a, dz[:, j])
             pred[j] = np.sum(e**2) * prob.dt
         pred[~np.isfinite(pred)] = np.inf
         return pred

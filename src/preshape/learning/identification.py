@@ -30,8 +30,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from scipy.optimize import nnls
-from scipy.signal import savgol_filter
 
 from .. import controllers as ctl
 from ..exceptions import InputError, joint_name
@@ -253,6 +251,8 @@ def _fit_joint(a: np.ndarray, target: np.ndarray, names, j: int, fallback: bool,
             f"identified {names[k]} of {joint_name(j)} is {sol[k]:.4g}, must be > 0: the "
             "run does not determine it; give initial= explicitly")
     if bad:
+        from scipy.optimize import nnls   # lazy (scipy's import time)
+
         sol = nnls(a / scale, target)[0] / scale
         for k in range(len(names)):
             if not sol[k] > 0:
@@ -263,6 +263,8 @@ def _fit_joint(a: np.ndarray, target: np.ndarray, names, j: int, fallback: bool,
 
 
 def _inverse_dynamics(run: Trajectory, robot, dt: float, window: float, digital: bool):
+    from scipy.signal import savgol_filter   # lazy: ~1 s to import, not needed to plan
+
     n = run.n_samples
     w = int(round(window / dt)) | 1
     w = max(5, min(w, n - (1 - n % 2)))

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from scipy.linalg import expm
-from scipy.signal import lfilter, tf2ss
 
 from ..controllers.linear import PD, PID, DDACascade, PositionServo, TransferFunction
 from ..exceptions import ControllerError, joint_name
@@ -143,6 +141,8 @@ def hold_discretization(A: np.ndarray, B: np.ndarray, T: float):
     Phi : ndarray, shape (ns, ns)
     Gamma0, Gamma1 : ndarray, shape (ns, m)
     """
+    from scipy.linalg import expm   # lazy, as scipy.signal below: ~1 s to import
+
     ns, m = B.shape
     M = np.zeros((ns + 2 * m, ns + 2 * m))
     M[:ns, :ns] = A * T
@@ -154,6 +154,8 @@ def hold_discretization(A: np.ndarray, B: np.ndarray, T: float):
 
 def _continuous_inverse(num, den, u, du, T):
     """``z = (den/num) u`` exactly for the held input, and ``z'`` (right derivative)."""
+    from scipy.signal import tf2ss
+
     A, B, C, D = tf2ss(den, num)
     d = float(D[0, 0])
     if A.size == 0:
@@ -168,6 +170,8 @@ def _continuous_inverse(num, den, u, du, T):
 
 def _difference_inverse(num, den, u):
     """Inverse of a digital PD/PID difference law from rest (``e_{-1} = 0``, zero integral)."""
+    from scipy.signal import lfilter
+
     return lfilter(den, num, u)
 
 
@@ -216,6 +220,8 @@ def invert_joint(c, p, inp: dict, j: int):
         dv = (du + kb * np.r_[np.diff(xm), 0.0]) / g if inp["hold"] == "foh" else du / g
         u, du = v, dv
     if isinstance(c, TransferFunction) and domain == "z":
+        from scipy.signal import lfilter
+
         z = lfilter(den, num, u)
         return z, _backward_difference(z, T), "backward difference (discrete law)"
     if domain == "z":
