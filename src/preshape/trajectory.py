@@ -451,7 +451,10 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -
     mode = _file_mode(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
-        os.fchmod(fd, mode)
+        if hasattr(os, "fchmod"):     # POSIX; on Windows only from Python 3.13
+            os.fchmod(fd, mode)
+        else:
+            os.chmod(tmp, mode)
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
