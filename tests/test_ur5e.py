@@ -283,8 +283,7 @@ def test_scenario_velocity_limits_replace_the_missing_ones(tmp_path):
     start, end = text.index("  <custom>"), text.index("</custom>") + len("</custom>")
     model.write_text(text[:start] + text[end:])
     base = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "pinocchio_serial3.toml"
-    scenario = base.read_text().replace("../../src/preshape/data/serial3.xml",
-                                              str(model))
+    scenario = base.read_text().replace('"builtin:serial3"', f'"{model}"')
     with_qd = tmp_path / "with_qd.toml"
     with_qd.write_text(scenario.replace("tau_max = [40.0, 20.0, 8.0]",
                                         "tau_max = [40.0, 20.0, 8.0]\nqd_max = [3.0, 4.0, 5.0]"))

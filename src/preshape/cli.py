@@ -1,4 +1,4 @@
-"""Command-line interface: ``preshape plan | run | shape | learn | demo``.
+"""Command-line interface: ``preshape plan | run | shape | learn | demo | list | help | warmup``.
 
 Thin by design: it parses, calls the library, prints. Every preshape error becomes a
 one-line message on stderr and exit status 2 (no traceback). Ctrl-C, SIGTERM and SIGHUP
@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
 from .exceptions import PreshapeError, PreshapeWarning, SaturationWarning, Terminated
-from .plants.command import termination_signals
+from .warmup import EXPECTED_COMPILE_S, compile_notice
 
 if TYPE_CHECKING:
     from .controllers.base import LinearController
@@ -27,14 +27,15 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="preshape",
         description="Time-optimal trajectories and trajectory preshaping for robots under their "
-        "own controllers (plan, run, shape, learn, demo).")
+        "own controllers (plan, run, shape, learn, demo). A scenario is a TOML file (its format: "
+        "preshape help scenario) or a shipped one by name, builtin:NAME (preshape list).")
     from ._version import __version__
 
     p.add_argument("--version", action="version", version=f"preshape {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("plan", help="time-optimal trajectory along the scenario's path")
-    s.add_argument("scenario", help="scenario file (TOML, see docs/scenario.md)")
+    s.add_argument("scenario", help=_SCENARIO_HELP)
     s.add_argument("--out", required=True, help="output trajectory (.csv or .json)")
     s.add_argument(
         "--dt",
@@ -45,7 +46,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", metavar="PNG", help="draw speed profile, tip speed and torques")
 
     s = sub.add_parser("run", help="run a reference through the scenario's plant")
-    s.add_argument("scenario", help="scenario file (TOML) whose [plant] runs the reference")
+    s.add_argument("scenario", help=_SCENARIO_HELP + " whose [plant] runs the reference")
     s.add_argument(
         "--reference", required=True, help="reference trajectory sent to the controller (.csv/.json)"
     )
@@ -72,13 +73,14 @@ def _parser() -> argparse.ArgumentParser:
         "--friction", help="augment nominal torques by friction: 'dda' or 'coulomb=1,1:viscous=0.4,0.4'"
     )
     s.add_argument("--out", required=True, help="reference output (.csv or .json)")
-    s.add_argument("--scenario", help="scenario whose robot gives the limits to check and the rest torque")
+    s.add_argument("--scenario", help="scenario (file or builtin:NAME) whose robot gives the limits to check "
+                   "and the rest torque")
     s.add_argument(
         "--allow-out-of-limits", action="store_true", help="write the reference even if it leaves limits"
     )
 
     s = sub.add_parser("learn", help="learn preshaping parameters from runs of the scenario's plant")
-    s.add_argument("scenario", help="scenario file (TOML) with [plant] and, optionally, [learn]")
+    s.add_argument("scenario", help=_SCENARIO_HELP + " with [plant] and, optionally, [learn]")
     s.add_argument("--out", required=True, help="learned parameters (JSON)")
     s.add_argument("--log", help="JSON-lines trial log (resumes if it exists; default: PARAMS.trials.jsonl)")
     s.add_argument("--budget", type=int, default=None, help="maximum number of plant runs (trials)")
@@ -94,7 +96,18 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--quick", action="store_true", help="fewer trials and coarser grids (same cases and keys)"
     )
+
+    s = sub.add_parser("list", help="the shipped scenarios and robot models (builtin:NAME)")
+    s.add_argument("name", nargs="?", help="print this shipped scenario's TOML (to start your own from)")
+    s = sub.add_parser("help", help="documentation shipped with preshape, e.g. 'preshape help scenario'")
+    s.add_argument("topic", nargs="?", help="scenario (the scenario file format), robots, real_robot, ...")
+    sub.add_parser("warmup", help="compile the numerical kernels once, into numba's cache (about "
+                   f"{EXPECTED_COMPILE_S['warmup']:.0f} s on 2 cores), so the first plan, run or "
+                   "learn is fast")
     return p
+
+
+_SCENARIO_HELP = "scenario: a TOML file (format: preshape help scenario) or builtin:NAME (preshape list)"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -107,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     args = _parser().parse_args(argv)
     try:
-        with warnings.catch_warnings(), termination_signals():
+        with warnings.catch_warnings(), _signals(args.command), compile_notice(args.command):
             # a user always sees preshape's warnings, whatever the interpreter's filters
             warnings.simplefilter("default", PreshapeWarning)
             warnings.simplefilter("default", SaturationWarning)
@@ -128,6 +141,16 @@ def main(argv: list[str] | None = None) -> int:
         with contextlib.suppress(OSError):   # after SIGHUP the terminal may be gone
             print(f"preshape {args.command}: terminated by {exc.name}", file=sys.stderr)
         return 128 + exc.signum
+
+
+def _signals(command: str):
+    """SIGTERM and SIGHUP as :class:`Terminated` for the commands that may drive a robot
+    program; ``list`` and ``help`` do not import the plants (half a second, numba's import)."""
+    if command in ("list", "help"):
+        return contextlib.nullcontext()
+    from .plants.command import termination_signals
+
+    return termination_signals()
 
 
 def _one_line_warning(command: str):
@@ -274,7 +297,36 @@ def _demo(args) -> int:
     return 0
 
 
-_COMMANDS = {"plan": _plan, "run": _run, "shape": _shape, "learn": _learn, "demo": _demo}
+def _list(args) -> int:
+    from .scenario import builtin
+
+    if args.name is None:
+        print(builtin.listing())
+    else:
+        name = args.name if builtin.is_builtin(args.name) else builtin.PREFIX + args.name
+        print(builtin.scenario_path(name).read_text(encoding="utf-8"), end="")
+    return 0
+
+
+def _help(args) -> int:
+    from .scenario import builtin
+
+    if args.topic is None:
+        print("preshape help TOPIC prints one of: " + ", ".join(builtin.help_topics()))
+        print("(the scenario file format: preshape help scenario)")
+    else:
+        print(builtin.help_text(args.topic), end="")
+    return 0
+
+
+def _warmup(args) -> int:
+    from .warmup import main as warmup
+
+    return warmup()
+
+
+_COMMANDS = {"plan": _plan, "run": _run, "shape": _shape, "learn": _learn, "demo": _demo,
+             "list": _list, "help": _help, "warmup": _warmup}
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,26 +1,128 @@
 """Compile preshape's numba kernels once, into numba's on-disk cache.
 
-``python -m preshape.warmup`` runs the quick demo into a temporary folder with its
-output silenced: every compiled kernel (time-optimal solver, plants, preshaping,
-learning) is then cached, and later processes load it instead of compiling (about 25 s
-on a 2-core machine). ``make install`` runs it once.
+``preshape warmup`` (or ``python -m preshape.warmup``) runs the quick demo into a
+temporary folder with its output silenced: every compiled kernel it uses (time-optimal
+solver, simulated plant, preshaping, learning) is then cached, and later processes load it
+instead of compiling. It takes about :data:`EXPECTED_COMPILE_S` ``["warmup"]`` seconds on a
+2-core machine; ``make install`` runs it once. numba keeps the cache next to preshape's
+modules (``__pycache__``), in its user-wide cache folder when that is read-only, or in
+``NUMBA_CACHE_DIR``.
+
+Without it, each command compiles what it needs on first use; :func:`compile_notice`
+(the CLI wraps every command in it) then prints one line saying so, with the expected time.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import os
 import sys
 import tempfile
 import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TextIO
+
+#: First-use time (s) of each CLI command with an empty kernel cache, the figure
+#: :func:`compile_notice` announces: CPU time measured on a 2-core machine for the DDA
+#: scenario (benchmarks/bench_startup.py for ``plan``; ``learn`` with 3 trials, ``demo``
+#: the quick one, which is what ``warmup`` runs). Robots with other kernels (rigid-body
+#: dynamics of 6-joint arms) compile those on top.
+EXPECTED_COMPILE_S = {"plan": 25.0, "run": 40.0, "shape": 5.0, "learn": 50.0, "demo": 80.0,
+                      "warmup": 80.0}
+
+
+class _Notice:
+    """What a ``numba:compile`` listener does: one line when the first preshape kernel compiles."""
+
+    def __init__(self, command: str, seconds: float, stream: TextIO | None) -> None:
+        self.command, self.seconds, self.stream = command, seconds, stream
+        self.fired = False
+
+    def start(self, ev) -> None:
+        if self.fired:
+            return
+        func = getattr(ev.data.get("dispatcher"), "py_func", None)
+        if not getattr(func, "__module__", "").startswith("preshape."):
+            return
+        self.fired = True
+        with contextlib.suppress(OSError, ValueError):   # a closed stderr must not stop the work
+            print(f"preshape {self.command}: compiling numerical kernels on first use, about "
+                  f"{self.seconds:.0f} s (once: they are cached; 'preshape warmup' compiles all of "
+                  "them)", file=self.stream or sys.stderr, flush=True)
+
+
+_ACTIVE: list[_Notice] = []
+
+
+@contextlib.contextmanager
+def compile_notice(command: str, stream: TextIO | None = None) -> Iterator[_Notice | None]:
+    """Inside the block, the first compilation of a preshape kernel prints one line.
+
+    numba broadcasts ``numba:compile`` only when a kernel is not in its cache, so nothing
+    is printed when the cache is warm, and the line is printed at most once per block. A
+    block nested in another one shares the outer block's line.
+
+    Parameters
+    ----------
+    command : str
+        The CLI command, a key of :data:`EXPECTED_COMPILE_S` (others compile nothing: the
+        block then does nothing and numba is not imported).
+    stream : text file, optional
+        Where the line goes (default: ``sys.stderr`` at the time of printing).
+
+    Yields
+    ------
+    object or None
+        The notice (its ``fired`` attribute says whether it printed), or None.
+    """
+    if _ACTIVE:
+        yield _ACTIVE[-1]
+        return
+    if command not in EXPECTED_COMPILE_S:
+        yield None
+        return
+    from numba.core import event
+
+    notice = _Notice(command, EXPECTED_COMPILE_S[command], stream)
+
+    class Listener(event.Listener):
+        def on_start(self, ev):
+            notice.start(ev)
+
+        def on_end(self, ev):
+            pass
+
+    _ACTIVE.append(notice)
+    try:
+        with event.install_listener("numba:compile", Listener()):
+            yield notice
+    finally:
+        _ACTIVE.remove(notice)
+
+
+def _cache_location() -> str:
+    """Where numba keeps preshape's kernels (the common folder of their cache paths)."""
+    found = set()
+    for name, mod in list(sys.modules.items()):
+        if not name.startswith("preshape."):
+            continue
+        for obj in vars(mod).values():
+            path = getattr(getattr(obj, "_cache", None), "_cache_path", None)
+            if isinstance(path, str) and getattr(obj, "py_func", None) is not None:
+                found.add(path)
+    if not found:
+        return os.environ.get("NUMBA_CACHE_DIR", "numba's cache")
+    return os.path.commonpath(sorted(found))
 
 
 def main() -> int:
-    """Run the quick demo silently into a temporary folder, caching every kernel.
+    """Run the quick demo silently into a temporary folder, caching every kernel it uses.
 
-    Prints the elapsed time on stderr.
+    Prints on stderr one line when compiling starts (with the expected time) and one with
+    the elapsed time and the cache's folder.
 
     Returns
     -------
@@ -30,11 +132,15 @@ def main() -> int:
     from .demo.run import Progress, run_demo
 
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+    err = sys.stderr
+    with compile_notice("warmup", err) as notice, tempfile.TemporaryDirectory() as tmp, \
+            warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with contextlib.redirect_stderr(io.StringIO()):
             run_demo(Path(tmp), quick=True, progress=Progress(io.StringIO()))
-    print(f"preshape: compiled kernels cached in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    done = "compiled and cached" if notice is not None and notice.fired else "already cached"
+    print(f"preshape warmup: kernels {done} in {time.perf_counter() - t0:.1f} s "
+          f"({_cache_location()})", file=err)
     return 0
 
 

@@ -18,7 +18,6 @@ from .. import paths, presets
 from ..exceptions import InputError, PathError, ScenarioError
 from ..plants.command import CommandPlant
 from ..plants.mujoco_arm import planar_arm_from_mjcf
-from ..plants.mujoco_model import default_model_path
 from ..plants.mujoco_plant import MujocoPlant
 from ..plants.base import Plant
 from ..plants.simulated import SimulatedPlant, Unmodeled
@@ -26,6 +25,7 @@ from ..robots.base import Friction, JointLimits, Robot
 from ..robots.pinocchio_robot import PinocchioRobot
 from ..robots.planar import Link, PlanarArm
 from ..rotations import as_rotation, matrix_from_rotvec
+from .builtin import is_builtin, model_path
 from .fields import Fields
 
 
@@ -141,14 +141,11 @@ def _robot_file(f: Fields, ext: str, key: str = "file") -> str:
     """A robot file named in a scenario: ``builtin:NAME`` (``preshape/data/NAME`` + ``ext``)
     or a path relative to the scenario's folder."""
     name = f.str(key)
-    if name.startswith("builtin:"):
-        data = default_model_path().parent
-        file = data / (name.split(":", 1)[1] + ext)
-        if not file.is_file():
-            shipped = sorted(p.stem for p in data.glob(f"*{ext}"))
-            f.fail(key, f"no shipped model {name!r}; expected one of "
-                        f"{', '.join('builtin:' + n for n in shipped)}")
-        return str(file)
+    if is_builtin(name):
+        try:
+            return str(model_path(name, ext))
+        except ScenarioError as exc:
+            f.fail(key, str(exc))
     return str(_relative_to(f.source, name))
 
 

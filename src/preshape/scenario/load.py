@@ -20,6 +20,7 @@ from ..robots.base import Robot
 from ..timeopt.result import TimeOptimalResult
 from ..timeopt.solve import solve
 from .builders import build_controller, build_path, build_plant, build_robot
+from .builtin import scenario_path
 from .fields import Fields
 
 SECTIONS = {"name", "description", "robot", "path", "plan", "plant", "preshape", "learn"}
@@ -92,7 +93,9 @@ def load(path: str | Path) -> Scenario:
     Parameters
     ----------
     path : str or path-like
-        The TOML scenario file (format in ``docs/scenario.md``).
+        The TOML scenario file (format in ``docs/scenario.md``, ``preshape help
+        scenario``), or ``builtin:NAME`` for a shipped one
+        (:func:`~preshape.scenario.builtin.scenario_path`).
 
     Returns
     -------
@@ -103,7 +106,7 @@ def load(path: str | Path) -> Scenario:
     ScenarioError
         A one-line message naming the file and the field.
     """
-    path = Path(path)
+    path = scenario_path(path)
     src = str(path)
     try:
         raw = tomllib.loads(path.read_text())
