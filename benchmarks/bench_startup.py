@@ -1,0 +1,137 @@
+"""Benchmark: the first ``preshape plan`` of the DDA after install, cold and warm.
+
+Each measurement is a fresh process, ``python -m preshape plan builtin:dda --out ...``,
+as a user types it after ``pip install preshape``:
+
+* cold: numba's kernel cache empty (``NUMBA_CACHE_DIR`` pointed at a new temporary
+  folder), so every kernel the plan touches is compiled; the one line the CLI prints when
+  it compiles (``preshape.warmup.compile_notice``) is checked and reported;
+* warm: the same command again with that cache filled (the best and the median of
+  ``--repeat`` runs; the machine is shared, the best is the least disturbed).
+
+Also measured, each in fresh processes: the interpreter alone (``python -c pass``), the
+CLI's imports (``import preshape.cli, preshape.scenario``), numba's own floor
+(``numba_floor_s``: import numpy and numba and call one trivial cached kernel, warm; the
+first call loads numba's typing registries, which import ``scipy.linalg``: no warm plan
+can be faster), and the CPU time (user + system) of the cold and warm plans, which other
+processes on the machine disturb less than the wall time. ``compile_s`` is cold minus warm
+CPU time: what numba's compilation costs.
+
+Goals (issue 12): cold <= 10 s, warm <= 1.0 s.
+
+Last output line: one JSON object with ``cold_plan_s`` and ``warm_plan_s`` (wall, s) and
+the figures above.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+GOAL_COLD_S = 10.0
+GOAL_WARM_S = 1.0
+SCENARIO = "builtin:dda"
+FLOOR = """
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def total(a):
+    return a.sum()
+
+
+total(np.ones(3))
+"""
+
+
+def timed(argv: list[str], env: dict[str, str]) -> tuple[float, float, subprocess.CompletedProcess]:
+    """Run ``argv`` in a fresh process; (wall s, CPU s of the child, the result)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    r = subprocess.run(argv, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    if r.returncode != 0:
+        raise SystemExit(f"{' '.join(argv)} failed ({r.returncode}):\n{r.stderr}")
+    return wall, cpu, r
+
+
+def best_of(n: int, argv: list[str], env: dict[str, str]) -> tuple[float, float, float]:
+    """(best wall, median wall, best CPU) of ``n`` fresh runs."""
+    walls, cpus = [], []
+    for _ in range(n):
+        w, c, _ = timed(argv, env)
+        walls.append(w)
+        cpus.append(c)
+    return min(walls), statistics.median(walls), min(cpus)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--python", default=sys.executable, help="interpreter with preshape installed")
+    ap.add_argument("--repeat", type=int, default=5, help="warm runs (best and median reported)")
+    args = ap.parse_args()
+    py = args.python
+    with tempfile.TemporaryDirectory(prefix="preshape-bench-startup-") as tmp:
+        cache = Path(tmp) / "numba-cache"
+        cache.mkdir()
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+        plan = [py, "-m", "preshape", "plan", SCENARIO, "--out", str(Path(tmp) / "plan.csv")]
+
+        python_s, _, _ = best_of(args.repeat, [py, "-c", "pass"], env)
+        floor = Path(tmp) / "numba_floor.py"
+        floor.write_text(FLOOR)
+        timed([py, str(floor)], env)                     # compiles and caches it
+        floor_s, _, floor_cpu = best_of(args.repeat, [py, str(floor)], env)
+        import_s, import_med, _ = best_of(args.repeat, [py, "-c", "import preshape.cli, preshape.scenario"],
+                                          env)
+        cold_s, cold_cpu, r = timed(plan, env)
+        notices = [ln for ln in r.stderr.splitlines() if "compiling numerical kernels" in ln]
+        warm_s, warm_med, warm_cpu = best_of(args.repeat, plan, env)
+        _, _, again = timed(plan, env)
+        n_cached = sum(1 for _ in cache.rglob("*.nbi"))
+
+    out = {
+        "scenario": SCENARIO,
+        "python": sys.version.split()[0] if py == sys.executable else py,
+        "cold_plan_s": round(cold_s, 3),
+        "warm_plan_s": round(warm_s, 3),
+        "warm_plan_median_s": round(warm_med, 3),
+        "cold_plan_cpu_s": round(cold_cpu, 3),
+        "warm_plan_cpu_s": round(warm_cpu, 3),
+        "compile_s": round(cold_cpu - warm_cpu, 3),
+        "python_startup_s": round(python_s, 3),
+        "import_s": round(import_s, 3),
+        "import_median_s": round(import_med, 3),
+        "numba_floor_s": round(floor_s, 3),
+        "numba_floor_cpu_s": round(floor_cpu, 3),
+        "kernels_cached": n_cached,
+        "cold_notice_lines": len(notices),
+        "cold_notice": notices[0] if notices else None,
+        "warm_notice_lines": sum("compiling numerical kernels" in ln for ln in again.stderr.splitlines()),
+        "goal_cold_s": GOAL_COLD_S,
+        "goal_warm_s": GOAL_WARM_S,
+        "cold_goal_met": cold_s <= GOAL_COLD_S,
+        "warm_goal_met": warm_s <= GOAL_WARM_S,
+    }
+    print(f"cold plan {cold_s:.2f} s (CPU {cold_cpu:.2f} s; goal {GOAL_COLD_S:g} s), warm plan best "
+          f"{warm_s:.2f} s, median {warm_med:.2f} s (CPU {warm_cpu:.2f} s; goal {GOAL_WARM_S:g} s); "
+          f"python {python_s:.2f} s, imports {import_s:.2f} s, numba floor {floor_s:.2f} s "
+          f"(CPU {floor_cpu:.2f} s); {n_cached} kernels cached")
+    print(f"cold stderr notice: {notices[0] if notices else '(none)'}")
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
