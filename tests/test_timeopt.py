@@ -9,71 +9,12 @@ import pytest
 
 from preshape import presets, timeopt
 from preshape.exceptions import InfeasibleError, InputError
-from preshape.paths import JointPath
-from preshape.robots import Friction, JointLimits, PlanarArm, Robot
+from preshape.robots import Friction, JointLimits, PlanarArm
 from preshape.robots.base import as_samples
+from timeopt_helpers import Masses, PolyPath, toppra_duration
 
 
 # ----------------------------------------------------------------- helpers
-class PolyPath(JointPath):
-    """q(s) = q0 + sum_k C[k-1] s^k, s in [0, length] (exact derivatives)."""
-
-    def __init__(self, q0, coefs, length, robot=None):
-        self.q0 = np.asarray(q0, float)
-        self.C = np.asarray(coefs, float)
-        self.n_joints = self.q0.size
-        self.length = float(length)
-        self.robot = robot
-
-    def evaluate(self, s):
-        s = np.asarray(s, float)[:, None]
-        q = np.repeat(self.q0[None], s.shape[0], 0)
-        dq = np.zeros_like(q)
-        ddq = np.zeros_like(q)
-        for k in range(1, self.C.shape[0] + 1):
-            q = q + self.C[k - 1] * s**k
-            dq = dq + k * self.C[k - 1] * s ** (k - 1)
-            if k >= 2:
-                ddq = ddq + k * (k - 1) * self.C[k - 1] * s ** (k - 2)
-        return q, dq, ddq
-
-
-class Masses(Robot):
-    """Decoupled joints: M = diag(I), optional constant gravity torque G (N·m)."""
-
-    task_dim = 2
-
-    def __init__(self, inertia, gravity=None, friction=None, tau_max=1.0):
-        self.I = np.asarray(inertia, float)
-        self.n_joints = self.I.size
-        self.G = np.zeros(self.n_joints) if gravity is None else np.asarray(gravity, float)
-        self.friction = friction or Friction.none(self.n_joints)
-        self.limits = JointLimits.make(self.n_joints, tau_max=tau_max)
-        self.name = "masses"
-
-    def mass_matrix(self, q):
-        q = as_samples("q", q, self.n_joints)
-        return np.repeat(np.diag(self.I)[None], q.shape[0], 0)
-
-    def gravity(self, q):
-        q = as_samples("q", q, self.n_joints)
-        return np.repeat(self.G[None], q.shape[0], 0)
-
-    def bias(self, q, qd):
-        return self.gravity(q)
-
-    def forward_kinematics(self, q):
-        q = as_samples("q", q, self.n_joints)
-        return np.c_[q[:, 0], q[:, -1]]
-
-    def jacobian(self, q):
-        q = as_samples("q", q, self.n_joints)
-        J = np.zeros((q.shape[0], 2, self.n_joints))
-        J[:, 0, 0] = 1.0
-        J[:, 1, -1] = 1.0
-        return J
-
-
 def arm(gravity=False, friction=None, tau=10.0, coords="relative"):
     G1, G2 = (15.0, 4.0) if gravity else (0.0, 0.0)
     return PlanarArm(0.5, 0.4, 0.6, 0.15, 0.08, G1, G2, coords=coords,
@@ -270,36 +211,17 @@ def test_near_infeasible_gravity():
 # ---------------------------------------------------------------- toppra
 def toppra_on(robot, path, grid):
     """toppra (Interpolation, ParametrizeConstAccel, seidel) on ``grid``: ``(sd, duration)``."""
-    ta = pytest.importorskip("toppra")
-    import toppra.algorithm as talgo
+    pytest.importorskip("toppra")
     import toppra.constraint as tc
-
-    n = robot.n_joints
-
-    class TPath(ta.interpolator.AbstractGeometricPath):
-        def __call__(self, s, order=0):
-            out = path.evaluate(np.atleast_1d(np.asarray(s, float)))[order]
-            return out if np.ndim(s) else out[0]
-
-        @property
-        def dof(self):
-            return n
-
-        @property
-        def path_interval(self):
-            return np.array([0.0, path.length])
 
     def inv_dyn(q, v, a):
         return robot.inverse_dynamics(np.atleast_2d(q), np.atleast_2d(v), np.atleast_2d(a),
                                       friction=False)[0]
 
     lim = np.c_[robot.limits.tau_min, robot.limits.tau_max]
-    cons = tc.JointTorqueConstraint(inv_dyn, lim, np.zeros(n),
+    cons = tc.JointTorqueConstraint(inv_dyn, lim, np.zeros(robot.n_joints),
                                     discretization_scheme=tc.DiscretizationType.Interpolation)
-    inst = talgo.TOPPRA([cons], TPath(), gridpoints=grid,
-                        parametrizer="ParametrizeConstAccel", solver_wrapper="seidel")
-    _, sd, _ = inst.compute_parameterization(0.0, 0.0)
-    return sd, float(np.sum(2 * np.diff(grid) / (sd[1:] + sd[:-1])))
+    return toppra_duration(path, grid, [cons])
 
 
 @pytest.mark.parametrize("which", ["A", "B", "gravity"])
@@ -397,13 +319,19 @@ def test_to_dict_and_plot(tmp_path):
     assert d["segments_const_accel"] <= np.count_nonzero(res.sdd == res.sdd_end)
     assert d["representation"] == "path acceleration linear in s per segment"
     fig = res.plot()
-    assert len(fig.axes) == 3
+    assert len(fig.axes) == 4
     assert fig.axes[0].get_ylabel() == "path speed ṡ [1/s]"  # a plain joint path
-    assert fig.axes[2].get_ylabel() == "torque [N·m]"
+    assert fig.axes[3].get_ylabel() == "torque [N·m]"
+    # the active-constraint panel: one labelled row per constraint active somewhere, one
+    # bar per stretch
+    stretches = res.active_constraints()
+    labels = [tick.get_text() for tick in fig.axes[1].get_yticklabels()]
+    assert labels == list(dict.fromkeys(name for _, _, name in stretches)) and labels
+    assert len(fig.axes[1].patches) == len(stretches)
     # the torque panel shows the nominal torques at both ends of every segment
     ends = res._segment_ends()
     assert ends.t.size == 2 * res.n_grid and np.all(np.diff(ends.t) >= 0)
-    line = fig.axes[2].get_lines()[0]
+    line = fig.axes[3].get_lines()[0]
     np.testing.assert_allclose(line.get_ydata(), ends.tau[:, 0])
     fig.savefig(tmp_path / "plan.png")
     assert (tmp_path / "plan.png").stat().st_size > 0
