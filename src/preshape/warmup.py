@@ -48,10 +48,11 @@ class _Notice:
         if not getattr(func, "__module__", "").startswith("preshape."):
             return
         self.fired = True
+        hint = "" if self.command == "warmup" else "; 'preshape warmup' compiles all of them"
         with contextlib.suppress(OSError, ValueError):   # a closed stderr must not stop the work
             print(f"preshape {self.command}: compiling numerical kernels on first use, about "
-                  f"{self.seconds:.0f} s (once: they are cached; 'preshape warmup' compiles all of "
-                  "them)", file=self.stream or sys.stderr, flush=True)
+                  f"{self.seconds:.0f} s (once: they are cached{hint})", file=self.stream or sys.stderr,
+                  flush=True)
 
 
 _ACTIVE: list[_Notice] = []
