@@ -1,194 +1,497 @@
-"""The barrier method of the smooth time-optimal solver (internal).
+"""The interior-point method of the smooth time-optimal solver (internal).
 
 Minimizes the duration estimate of :func:`~preshape.timeopt._smooth_kernels.objective_kernel`
-over ``y = (x_i, u_i)`` subject to the linear equalities that tie ``x`` to ``u`` on every
-segment and to every row of :func:`~preshape.timeopt._smooth_kernels.barrier_kernel`
-(a primal log-barrier, Boyd & Vandenberghe 2004, ch. 11). Each Newton step solves the
-equality-constrained KKT system, banded (bandwidth 4 with the unknowns ordered
-``x_i, u_i, nu_i`` per grid point), in O(N); the Hessian of the rows is the Gauss-Newton
-one (the rows' own curvature, from the square root of ``x``, is left out: it is small
-against ``g gᵀ / slack²`` near the active rows, and this keeps every step a descent
-direction). A phase one (the same method on ``min omega`` with every row relaxed by
-``omega``) finds a strictly feasible start when the scaled-down warm start is not one.
+over ``y = (x_i, u_i)`` subject to the linear equalities ``E y = e`` that tie ``x`` to
+``u`` on every segment and to ``lo_r <= v_r(y) <= hi_r`` for every row of
+:func:`~preshape.timeopt._smooth_kernels.rows_kernel`, by a feasible primal-dual
+interior-point method with Mehrotra's predictor-corrector (Nocedal & Wright 2006,
+sec. 14.2 and 19.3; Wächter & Biegler 2006 for the safeguards):
+
+* every iterate is strictly feasible (every slack ``c = v - lo``, ``hi - v`` positive, the
+  equalities to rounding) and every multiplier ``λ`` positive; ``μ = λᵀc / m``;
+* one step solves the KKT system twice with one factorization: the Hessian is
+  ``∇²f + Jᵀ diag(λ / c) J`` (the rows' own curvature, from the square root of ``x`` and
+  the products with it, is left out: it keeps the matrix positive semidefinite, every
+  step a descent direction), banded (bandwidth 4 with the unknowns ordered ``x_i, u_i,
+  ν_i`` per grid point, ``ν`` the equalities' multipliers), O(N); first the affine
+  (predictor) step toward ``μ = 0``, then the corrector toward ``σ μ`` with
+  ``σ = (μ_aff / μ)³`` and the predictor's second-order term;
+* the primal step is cut to keep every slack above ``1 - τ`` of its value (fraction to
+  the boundary, ``τ = 0.995``, on the true nonlinear rows) and to decrease the barrier
+  merit ``f - σμ Σ log c`` (Armijo); if the corrected direction is not a descent
+  direction of that merit, the plain centring direction is taken (it always is one); the
+  dual step is cut the same way on ``λ``, and ``λ`` is kept within ``[μ / (κ c), κ μ / c]``
+  (``κ = 1e10``).
+
+It stops when both estimates of the duration's distance from the (local) optimum are
+below ``tol`` times the duration: the complementarity ``λᵀc`` (for a convex problem at
+dual feasibility it bounds that distance) and the decrease the predictor step still finds
+inside the feasible set. A phase one (a log-barrier method on ``min ω`` with every row
+relaxed by ``ω``) finds a strictly feasible start when the solver's own is not one.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from scipy.linalg import solve_banded
 
-from ._smooth_kernels import barrier_kernel, objective_kernel
+from ._smooth_kernels import (hessian_blocks, j_vector, jt_vector, log_barrier, objective_kernel,
+                              rows_kernel, slacks_kernel)
 
 #: Band half-width of the KKT matrix.
 _BAND = 4
-#: Barrier parameter growth per outer iteration.
-_MU = 20.0
-#: Newton decrement (lambda² / 2) at which an inner centring stops.
-_NEWTON_TOL = 1e-9
-_MAX_INNER = 60
-_ARMIJO = 0.25
+#: Fraction to the boundary.
+_TAU = 0.995
+#: Bound on the primal-dual weight against the primal one (``λ c / μ`` in [1/κ, κ]).
+_KAPPA = 1e10
+_ARMIJO = 1e-4
+_MAX_ITER = 200
+_MAX_LS = 40
 
 
 @dataclass
 class Model:
-    """Kernel arrays of one problem (see :func:`barrier_kernel`), plus the equalities."""
+    """One problem: the segments, the equalities and every row at its sample point.
+
+    Attributes
+    ----------
+    kind, h : ndarray, shape (N,)
+        Segment kinds (:mod:`~preshape.timeopt._smooth_kernels`) and lengths.
+    eq : ndarray, shape (N, 4)
+        Coefficients of segment i's equality over its slots (right-hand side 0).
+    fixed : ndarray of bool, shape (2 (N+1),)
+        The unknowns held at their values (the ends).
+    pseg, pth : ndarray, shape (P,)
+        Sample points: segment and ``θ``.
+    rptr : ndarray of int, shape (P + 1,)
+        Rows of point p: ``rptr[p]:rptr[p+1]``.
+    w : ndarray, shape (R, 6)
+        Each row's weights on the point's features.
+    lo, hi : ndarray, shape (R,)
+        Bounds (``-inf``/``inf``: none), in the row's normalized unit.
+    """
 
     kind: np.ndarray
     h: np.ndarray
-    seg2: np.ndarray
-    th2: np.ndarray
-    a2: np.ndarray
-    b2: np.ndarray
-    v2: np.ndarray
-    U2: np.ndarray
-    L2: np.ndarray
-    vc2: np.ndarray
-    seg3: np.ndarray
-    th3: np.ndarray
-    A3: np.ndarray
-    B3: np.ndarray
-    C3: np.ndarray
-    D3: np.ndarray
-    E3: np.ndarray
-    F3: np.ndarray
-    lo3: np.ndarray
-    hi3: np.ndarray
-    eq: np.ndarray          # (N, 4) coefficients of segment i's equality over its slots
-    fixed: np.ndarray       # (2 (N+1),) bool: the unknowns held at their values
+    eq: np.ndarray
+    fixed: np.ndarray
+    pseg: np.ndarray
+    pth: np.ndarray
+    rptr: np.ndarray
+    w: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    rseg: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.rseg = np.repeat(self.pseg, np.diff(self.rptr)).astype(np.int64)
+        R = self.w.shape[0]
+        self._v = np.empty(R)
+        self._g = np.empty((R, 4))
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows."""
+        return int(self.w.shape[0])
 
     @property
     def n_terms(self) -> int:
-        """Number of barrier terms (finite bounds)."""
-        return int(np.isfinite(self.U2).sum() + np.isfinite(self.L2).sum()
-                   + (self.vc2 > 0).sum() + np.isfinite(self.lo3).sum()
-                   + np.isfinite(self.hi3).sum())
+        """Number of finite bounds (barrier terms)."""
+        return int(np.isfinite(self.lo).sum() + np.isfinite(self.hi).sum())
 
-    def barrier(self, y: np.ndarray, omega: float, want: bool):
-        return barrier_kernel(y, omega, self.kind, self.h, self.seg2, self.th2, self.a2,
-                              self.b2, self.v2, self.U2, self.L2, self.vc2, self.seg3, self.th3,
-                              self.A3, self.B3, self.C3, self.D3, self.E3, self.F3, self.lo3,
-                              self.hi3, want)
+    def values(self, y: np.ndarray, want: bool = False) -> tuple[bool, np.ndarray, np.ndarray]:
+        """``(ok, v, g)``: row values (R,) and gradients (R, 4) at ``y`` (work arrays,
+        overwritten by the next call)."""
+        ok = rows_kernel(y, self.kind, self.h, self.pseg, self.pth, self.rptr, self.w, self._v,
+                         self._g, want)
+        return ok, self._v, self._g
+
+    def slacks(self, y: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray]:
+        """``(ok, c_lo, c_hi)``: the slacks at ``y`` (new arrays; ``inf``: no bound)."""
+        ok, v, _ = self.values(y)
+        c_lo, c_hi = np.empty_like(v), np.empty_like(v)
+        if ok:
+            slacks_kernel(v, self.lo, self.hi, c_lo, c_hi)
+        return ok, c_lo, c_hi
+
+    def min_slack(self, y: np.ndarray) -> float:
+        """Smallest slack at ``y`` (``-inf`` outside the domain)."""
+        ok, c_lo, c_hi = self.slacks(y)
+        return float(min(c_lo.min(), c_hi.min())) if ok else -np.inf
+
+    def eq_residual(self, y: np.ndarray) -> np.ndarray:
+        """Residuals of the segments' equalities at ``y``, shape (N,)."""
+        e = self.eq
+        return e[:, 0] * y[0:-2:2] + e[:, 1] * y[1:-2:2] + e[:, 2] * y[2::2] + e[:, 3] * y[3::2]
 
 
+# ------------------------------------------------------------------ the KKT system
 @njit(cache=True)
 def _band(Hb, eq, fixed, N):
-    """The KKT matrix in the storage of ``solve_banded((4, 4), ...)``."""
+    """The KKT matrix in row band storage, room for the fill of row pivoting:
+    ``A[i, j]`` at ``B[i, j - i + 4]`` (``j - i`` in ``[-4, 8]``)."""
     n = 3 * (N + 1)
-    ab = np.zeros((2 * 4 + 1, n))
+    B = np.zeros((n, 3 * _BAND + 1))
     idx = np.empty(4, dtype=np.int64)
     for i in range(N):
         idx[0] = 3 * i
         idx[1] = 3 * i + 1
         idx[2] = 3 * i + 3
         idx[3] = 3 * i + 4
-        vv = np.empty(4, dtype=np.int64)
-        vv[0] = 2 * i
-        vv[1] = 2 * i + 1
-        vv[2] = 2 * i + 2
-        vv[3] = 2 * i + 3
         nu = 3 * i + 2
         for a in range(4):
             ra = idx[a]
-            if fixed[vv[a]]:
+            if fixed[2 * i + a]:
                 continue
             for b in range(4):
-                if fixed[vv[b]]:
+                if fixed[2 * i + b]:
                     continue
-                ab[4 + ra - idx[b], idx[b]] += Hb[i, a, b]
-            # equality row nu and its column
-            ab[4 + nu - ra, ra] += eq[i, a]
-            ab[4 + ra - nu, nu] += eq[i, a]
+                B[ra, idx[b] - ra + _BAND] += Hb[i, a, b]
+            B[nu, ra - nu + _BAND] += eq[i, a]
+            B[ra, nu - ra + _BAND] += eq[i, a]
     for v in range(2 * (N + 1)):
         if fixed[v]:
-            r = 3 * (v // 2) + (v % 2)
-            ab[4, r] = 1.0
-    ab[4, 3 * N + 2] = 1.0            # no equality for the last point
-    for i in range(N):               # an equality whose unknowns are all held: identity
+            B[3 * (v // 2) + (v % 2), _BAND] = 1.0
+    B[3 * N + 2, _BAND] = 1.0           # no equality for the last point
+    for i in range(N):                 # an equality whose unknowns are all held: identity
         nz = False
         for a in range(4):
-            vi = 2 * i + a
-            if eq[i, a] != 0.0 and not fixed[vi]:
+            if eq[i, a] != 0.0 and not fixed[2 * i + a]:
                 nz = True
         if not nz:
-            ab[4, 3 * i + 2] = 1.0
-    return ab
+            B[3 * i + 2, _BAND] = 1.0
+    return B
+
+
+@njit(cache=True)
+def _band_lu(B, piv):
+    """LU factorization with partial (row) pivoting of a band matrix with 4 sub- and 4
+    super-diagonals in the storage of :func:`_band`, in place. Returns False if a pivot
+    is zero."""
+    n = B.shape[0]
+    kl = _BAND
+    w = B.shape[1]                      # columns j - i + kl in [0, w)
+    for k in range(n):
+        p = k
+        big = abs(B[k, kl])
+        for i in range(k + 1, min(k + kl + 1, n)):
+            v = abs(B[i, k - i + kl])
+            if v > big:
+                big = v
+                p = i
+        piv[k] = p
+        if big == 0.0:
+            return False
+        jmax = min(k + w - kl, n)       # row k's last stored column, after fill
+        if p != k:
+            for j in range(k, jmax):
+                t = B[k, j - k + kl]
+                B[k, j - k + kl] = B[p, j - p + kl]
+                B[p, j - p + kl] = t
+        inv = 1.0 / B[k, kl]
+        for i in range(k + 1, min(k + kl + 1, n)):
+            l = B[i, k - i + kl] * inv
+            B[i, k - i + kl] = l
+            if l != 0.0:
+                for j in range(k + 1, jmax):
+                    B[i, j - i + kl] -= l * B[k, j - k + kl]
+    return True
+
+
+@njit(cache=True)
+def _band_solve(B, piv, b):
+    """Solve with the factors of :func:`_band_lu` (``b`` (n,) overwritten)."""
+    n = B.shape[0]
+    kl = _BAND
+    w = B.shape[1]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            t = b[k]
+            b[k] = b[p]
+            b[p] = t
+        for i in range(k + 1, min(k + kl + 1, n)):
+            b[i] -= B[i, k - i + kl] * b[k]
+    for k in range(n - 1, -1, -1):
+        acc = b[k]
+        for j in range(k + 1, min(k + w - kl, n)):
+            acc -= B[k, j - k + kl] * b[j]
+        b[k] = acc / B[k, kl]
+
+
+class KKT:
+    """The factorized KKT matrix of one step (``Hb``: Hessian blocks (N, 4, 4)).
+
+    The equalities are scaled to the Hessian's size (near active rows its entries grow
+    like ``λ / c``): without it their residuals are solved to ~1e-7 only."""
+
+    def __init__(self, model: Model, Hb: np.ndarray) -> None:
+        N = model.kind.size
+        self.model, self.N = model, N
+        self.rho = float(np.sqrt(max(_max_diag(Hb), 1.0)))
+        self.B = _band(Hb, model.eq * self.rho, model.fixed, N)
+        self.piv = np.empty(self.B.shape[0], dtype=np.int64)
+        self.ok = _band_lu(self.B, self.piv)
+        nv = 2 * (N + 1)
+        self.pos = 3 * (np.arange(nv) // 2) + np.arange(nv) % 2
+
+    def solve(self, rhs: np.ndarray, eq_rhs: np.ndarray | None = None) -> np.ndarray:
+        """Steps for the right-hand side ``rhs`` (nv,) (zero on held unknowns); the steps
+        change the equalities' values by ``eq_rhs`` (N,) (default zero)."""
+        full = np.zeros(3 * (self.N + 1))
+        full[self.pos] = np.where(self.model.fixed, 0.0, rhs)
+        if eq_rhs is not None:
+            full[3 * np.arange(self.N) + 2] = self.rho * eq_rhs
+        _band_solve(self.B, self.piv, full)
+        return full[self.pos]
+
+
+@njit(cache=True)
+def _max_diag(Hb):
+    top = 0.0
+    for i in range(Hb.shape[0]):
+        for a in range(4):
+            v = abs(Hb[i, a, a])
+            if v > top:
+                top = v
+    return top
 
 
 def kkt_solve(model: Model, Hb: np.ndarray, rhs: np.ndarray,
               eq_rhs: np.ndarray | None = None) -> np.ndarray:
-    """Solve the KKT system for unknown steps with right-hand sides ``rhs`` (nv,) or
-    (nv, k) (zero on held unknowns); the steps change the equalities' values by
-    ``eq_rhs`` (N,) (default zero: they stay satisfied)."""
-    N = model.kind.size
-    # the equalities scaled to the Hessian's size (near active rows its entries grow
-    # like 1 / slack²): without it their residuals are solved to ~1e-7 only
-    d = np.abs(Hb[:, [0, 1, 2, 3], [0, 1, 2, 3]])
-    rho = float(np.sqrt(max(np.max(d), 1.0)))
-    ab = _band(Hb, model.eq * rho, model.fixed, N)
-    r = rhs.reshape(rhs.shape[0], -1)
-    full = np.zeros((3 * (N + 1), r.shape[1]))
-    pos = 3 * (np.arange(2 * (N + 1)) // 2) + np.arange(2 * (N + 1)) % 2
-    full[pos] = np.where(model.fixed[:, None], 0.0, r)
-    if eq_rhs is not None:
-        full[3 * np.arange(N) + 2, 0] = rho * eq_rhs
-    sol = solve_banded((_BAND, _BAND), ab, full, overwrite_ab=True, overwrite_b=True,
-                       check_finite=False)
-    out = sol[pos]
-    return out.reshape(rhs.shape)
+    """One KKT solve (:class:`KKT`) for one right-hand side ``rhs`` (nv,)."""
+    return KKT(model, Hb).solve(rhs, eq_rhs)
 
 
+# ------------------------------------------------------------------ term algebra
+@njit(cache=True)
+def _weights(c_lo, c_hi, l_lo, l_hi, W):
+    """``W_r = λ_lo / c_lo + λ_hi / c_hi``; returns ``(λᵀc, m)``."""
+    gap = 0.0
+    m = 0
+    for r in range(c_lo.size):
+        wr = 0.0
+        if c_lo[r] < np.inf:
+            wr += l_lo[r] / c_lo[r]
+            gap += l_lo[r] * c_lo[r]
+            m += 1
+        if c_hi[r] < np.inf:
+            wr += l_hi[r] / c_hi[r]
+            gap += l_hi[r] * c_hi[r]
+            m += 1
+        W[r] = wr
+    return gap, m
+
+
+@njit(cache=True)
+def _max_step(c, dc, tau):
+    """Largest ``α <= 1`` with ``c + α dc >= (1 - tau) c`` over the finite ``c``."""
+    a = 1.0
+    for r in range(c.size):
+        if c[r] < np.inf and dc[r] < 0.0:
+            t = -tau * c[r] / dc[r]
+            if t < a:
+                a = t
+    return a
+
+
+@njit(cache=True)
+def _dual_steps(c_lo, c_hi, l_lo, l_hi, dv, rho_lo, rho_hi, dl_lo, dl_hi):
+    """``dλ = rho - λ - (λ / c) dc`` with ``dc = dv`` (lower) and ``-dv`` (upper)."""
+    for r in range(c_lo.size):
+        if c_lo[r] < np.inf:
+            dl_lo[r] = rho_lo[r] - l_lo[r] - l_lo[r] / c_lo[r] * dv[r]
+        else:
+            dl_lo[r] = 0.0
+        if c_hi[r] < np.inf:
+            dl_hi[r] = rho_hi[r] - l_hi[r] + l_hi[r] / c_hi[r] * dv[r]
+        else:
+            dl_hi[r] = 0.0
+
+
+@njit(cache=True)
+def _affine_mu(c_lo, c_hi, l_lo, l_hi, dv, dl_lo, dl_hi, ap, ad):
+    """``μ`` after the affine step ``(ap, ad)`` (complementarity over the terms, summed)."""
+    s = 0.0
+    for r in range(c_lo.size):
+        if c_lo[r] < np.inf:
+            s += (c_lo[r] + ap * dv[r]) * (l_lo[r] + ad * dl_lo[r])
+        if c_hi[r] < np.inf:
+            s += (c_hi[r] - ap * dv[r]) * (l_hi[r] + ad * dl_hi[r])
+    return s
+
+
+@njit(cache=True)
+def _corrector_rho(c_lo, c_hi, dv, dl_lo, dl_hi, smu, corr, rho_lo, rho_hi, rho):
+    """Targets ``rho = (σμ - dc_aff dλ_aff) / c`` per term (the second-order term only if
+    ``corr``); ``rho`` (per row) ``= rho_lo - rho_hi`` (the upper term's slack falls as
+    the row rises)."""
+    for r in range(c_lo.size):
+        a = 0.0
+        b = 0.0
+        if c_lo[r] < np.inf:
+            a = (smu - (dv[r] * dl_lo[r] if corr else 0.0)) / c_lo[r]
+        if c_hi[r] < np.inf:
+            b = (smu + (dv[r] * dl_hi[r] if corr else 0.0)) / c_hi[r]
+        rho_lo[r] = a
+        rho_hi[r] = b
+        rho[r] = a - b
+
+
+@njit(cache=True)
+def _ratio_ok(c_lo, c_hi, n_lo, n_hi, tau):
+    """Every new slack at least ``1 - tau`` of the old one."""
+    f = 1.0 - tau
+    for r in range(c_lo.size):
+        if c_lo[r] < np.inf and not n_lo[r] >= f * c_lo[r]:
+            return False
+        if c_hi[r] < np.inf and not n_hi[r] >= f * c_hi[r]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _curved_step(c_lo, c_hi, n_lo, n_hi, dv, step, tau):
+    """A shorter step after the trial ``step`` left a slack below ``1 - tau`` of its old
+    value: each such slack's path ``c0 + a dc + a² e`` (``dc`` the linear prediction,
+    ``e`` fitted to the trial) held at ``(1 - tau) c0``, at most half the trial step."""
+    a_new = step
+    f = 1.0 - tau
+    for r in range(c_lo.size):
+        for side in range(2):
+            c0 = c_lo[r] if side == 0 else c_hi[r]
+            cn = n_lo[r] if side == 0 else n_hi[r]
+            if not c0 < np.inf or cn >= f * c0:
+                continue
+            dc = dv[r] if side == 0 else -dv[r]
+            e = (cn - c0 - step * dc) / (step * step)
+            # smallest positive root of e a² + dc a + tau c0 = 0 (q(0) > 0, q(step) < 0)
+            A, B, C = e, dc, tau * c0
+            if A == 0.0:
+                a = -C / B if B < 0.0 else step
+            else:
+                disc = B * B - 4.0 * A * C
+                if disc < 0.0:
+                    a = step
+                else:
+                    sq = np.sqrt(disc)
+                    q = -0.5 * (B - sq) if B < 0.0 else -0.5 * (B + sq)
+                    r1 = q / A
+                    r2 = C / q if q != 0.0 else np.inf
+                    a = step
+                    if 0.0 < r1 < a:
+                        a = r1
+                    if 0.0 < r2 < a:
+                        a = r2
+            a *= 0.98
+            if a < a_new:
+                a_new = a
+    return min(a_new, 0.99 * step)
+
+
+@njit(cache=True)
+def _safeguard(c_lo, c_hi, l_lo, l_hi, mu, kappa):
+    """Keep ``λ c / μ`` within ``[1/κ, κ]``; zero multipliers on absent bounds."""
+    for r in range(c_lo.size):
+        if c_lo[r] < np.inf:
+            l_lo[r] = min(max(l_lo[r], mu / (kappa * c_lo[r])), kappa * mu / c_lo[r])
+        else:
+            l_lo[r] = 0.0
+        if c_hi[r] < np.inf:
+            l_hi[r] = min(max(l_hi[r], mu / (kappa * c_hi[r])), kappa * mu / c_hi[r])
+        else:
+            l_hi[r] = 0.0
+
+
+@njit(cache=True)
+def _barrier_slope(c_lo, c_hi, dv):
+    """``Σ dc / c`` over the terms (the directional derivative of ``Σ log c``)."""
+    s = 0.0
+    for r in range(c_lo.size):
+        if c_lo[r] < np.inf:
+            s += dv[r] / c_lo[r]
+        if c_hi[r] < np.inf:
+            s -= dv[r] / c_hi[r]
+    return s
+
+
+# ------------------------------------------------------------------ the methods
 @dataclass
 class BarrierStats:
-    """What one run of the barrier method did."""
+    """What one run of the interior-point method did."""
 
-    newton: int = 0
-    phase1: int = 0
-    t: float = 0.0
-    gap: float = np.inf
+    newton: int = 0          # primal-dual iterations (two solves each)
+    phase1: int = 0          # phase-one Newton steps
+    gap: float = np.inf      # last distance estimate, relative to the duration
+    comp: float = np.inf     # last λᵀc relative to the duration
+    pred: float = np.inf     # last predictor decrease, relative
+    mu: float = np.inf
     converged: bool = False
-
-
-def eq_residual(model: Model, y: np.ndarray) -> np.ndarray:
-    """Residuals of the segments' equalities at ``y``, shape (N,)."""
-    return (model.eq[:, 0] * y[0:-2:2] + model.eq[:, 1] * y[1:-2:2] + model.eq[:, 2] * y[2::2]
-            + model.eq[:, 3] * y[3::2])
+    line_search: int = 0     # row evaluations of the line searches
+    times: dict = field(default_factory=dict)   # s spent per part ("interior point", ...)
+    trace: list | None = None  # per iteration (f, μ, σ, primal step, dual step, comp, pred)
 
 
 def phase_one(model: Model, y: np.ndarray, target: float, stats: BarrierStats,
               max_iter: int = 200) -> tuple[np.ndarray, float]:
-    """Find ``y`` with every row's slack above ``target`` (relative); returns ``(y,
-    min_slack)`` (``min_slack <= target``: none found)."""
-    val, smin, ok, *_ = model.barrier(y, np.inf, False)
-    if ok and smin > target:
+    """Find ``y`` with every row's slack above ``target``; returns ``(y, min_slack)``
+    (``min_slack <= target``: none found). A log-barrier method on ``min ω`` with every
+    slack relaxed by ``ω`` (the ``ω`` column of the KKT system by a bordered solve)."""
+    smin = model.min_slack(y)
+    if smin > target:
         return y, smin
-    omega = max(0.0, -smin) * 1.5 + 1e-9
-    _, _, _, _, _, gw, _, _ = model.barrier(y, omega, True)
-    t = max(-gw[0], 1.0)        # the start is centred in omega
+    if not np.isfinite(smin):
+        return y, -np.inf
+    omega = max(0.0, target - smin) * 1.5 + 1e-9
+    t = 0.0
+    nv = y.size
+    R = model.n_rows
+    W = np.empty(R)
+    rho = np.empty(R)
     for _ in range(max_iter):
-        f0, smin, ok, g, Hb, gw, Hw, ns = model.barrier(y, omega, True)
+        ok, v, g = model.values(y, True)
         if not ok:
             return y, -np.inf
+        c_lo, c_hi = np.empty(R), np.empty(R)
+        smin = slacks_kernel(v, model.lo, model.hi, c_lo, c_hi)
         if smin > target:
             return y, smin
-        gy, gom = g, t + gw[0]
+        a_lo, a_hi = 1.0 / (c_lo + omega), 1.0 / (c_hi + omega)      # 0 where no bound
+        fin_lo, fin_hi = np.isfinite(c_lo), np.isfinite(c_hi)
+        np.add(a_lo * a_lo, a_hi * a_hi, out=W)
+        Hb = np.zeros((model.kind.size, 4, 4))
+        hessian_blocks(model.rseg, g, W, Hb)
+        np.subtract(a_lo, a_hi, out=rho)
+        gy = np.zeros(nv)
+        jt_vector(model.rseg, g, -rho, gy)              # gradient of -Σ log(c + ω) over y
+        ns = np.zeros(nv)
+        jt_vector(model.rseg, g, a_lo * a_lo - a_hi * a_hi, ns)
+        gw = -(a_lo[fin_lo].sum() + a_hi[fin_hi].sum())
+        Hw = (a_lo[fin_lo] ** 2).sum() + (a_hi[fin_hi] ** 2).sum()
+        if t == 0.0:
+            t = max(-gw, 1.0)                          # the start is centred in ω
+        gom = t + gw
         ns = np.where(model.fixed, 0.0, ns)
-        both = kkt_solve(model, Hb, np.column_stack([-gy, ns]), eq_rhs=-eq_residual(model, y))
-        d1, d2 = both[:, 0], both[:, 1]
-        den = Hw[0] - ns @ d2
+        kkt = KKT(model, Hb)
+        d1 = kkt.solve(-gy, -model.eq_residual(y))
+        d2 = kkt.solve(ns)
+        den = Hw - ns @ d2
         dom = (-gom - ns @ d1) / den if den > 0 else -gom
         dy = d1 - d2 * dom
         slope = gy @ dy + gom * dom
-        merit0 = t * omega + f0
+        merit0 = t * omega + log_barrier(c_lo, c_hi, omega)
         step = 1.0
         stats.phase1 += 1
         for _ls in range(50):
             yn, on = y + step * dy, omega + step * dom
-            fn, sn, okn, *_ = model.barrier(yn, on, False)
-            if okn and t * on + fn <= merit0 + _ARMIJO * step * slope:
-                break
+            okn, n_lo, n_hi = model.slacks(yn)
+            if okn:
+                fn = t * on + log_barrier(n_lo, n_hi, on)
+                if fn <= merit0 + 0.25 * step * slope:
+                    break
             step *= 0.5
         else:
             return y, smin
@@ -197,47 +500,118 @@ def phase_one(model: Model, y: np.ndarray, target: float, stats: BarrierStats,
             t *= 10.0
             if t > 1e12:
                 break
-    _, smin, _, *_ = model.barrier(y, np.inf, False)
-    return y, smin
+    return y, model.min_slack(y)
 
 
-def phase_two(model: Model, y: np.ndarray, gap_tol: float, stats: BarrierStats,
-              t0: float | None = None) -> tuple[np.ndarray, float]:
-    """Barrier iterations from a strictly feasible ``y`` until the duality-gap estimate
-    ``m / t`` is below ``gap_tol`` times the objective; returns ``(y, t)``."""
+def interior_point(model: Model, y: np.ndarray, tol: float, stats: BarrierStats,
+                   lam: tuple[np.ndarray, np.ndarray] | None = None, mu0: float | None = None,
+                   max_iter: int = _MAX_ITER) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """The primal-dual method (module docstring) from a strictly feasible ``y``.
+
+    Parameters
+    ----------
+    lam : (ndarray, ndarray), optional
+        Multipliers of the lower and upper bounds (R,) each to start from (they are
+        kept within the safeguard of ``mu0``).
+    mu0 : float, optional
+        Starting ``μ`` (default: a tenth of the duration per term).
+
+    Returns
+    -------
+    y, (lam_lo, lam_hi)
+    """
+    t_enter = time.perf_counter()
+    R = model.n_rows
+    ok, c_lo, c_hi = model.slacks(y)
+    if not ok or min(c_lo.min(), c_hi.min()) <= 0:
+        raise ValueError("interior_point: the start is not strictly feasible")
     m = max(model.n_terms, 1)
     f, _, _ = objective_kernel(y, model.kind, model.h, False)
-    t = t0 if t0 is not None else 10.0 * m / max(f, 1e-12)
-    last = 1.0
-    while True:
-        for _ in range(_MAX_INNER):
-            f, gf, Hf = objective_kernel(y, model.kind, model.h, True)
-            fb, _, ok, gb, Hb, *_ = model.barrier(y, np.inf, True)
-            grad = t * gf + gb
-            Hb = t * Hf + Hb
-            dy = kkt_solve(model, Hb, -grad, eq_rhs=-eq_residual(model, y))
-            lam2 = -(grad @ dy)
-            stats.newton += 1
-            if lam2 / 2 <= _NEWTON_TOL:
-                break
-            merit0 = t * f + fb
-            step = min(1.0, 2.0 * last)      # start near the last accepted step
-            for _ls in range(60):
-                yn = y + step * dy
-                fn, _, _ = objective_kernel(yn, model.kind, model.h, False)
-                if np.isfinite(fn):
-                    bn, _, okn, *_ = model.barrier(yn, np.inf, False)
-                    if okn and t * fn + bn <= merit0 - _ARMIJO * step * lam2:
-                        break
-                step *= 0.5
-            else:
-                break
-            y, last = yn, step
-        f, _, _ = objective_kernel(y, model.kind, model.h, False)
-        stats.gap = m / (t * f)
-        if stats.gap <= gap_tol:
+    mu = mu0 if mu0 is not None else f / m
+    if lam is None:
+        l_lo = np.where(np.isfinite(c_lo), mu / c_lo, 0.0)
+        l_hi = np.where(np.isfinite(c_hi), mu / c_hi, 0.0)
+    else:
+        l_lo, l_hi = lam[0].copy(), lam[1].copy()
+    _safeguard(c_lo, c_hi, l_lo, l_hi, mu, 1e2 if lam is not None else _KAPPA)
+    W, dv, dva = np.empty(R), np.empty(R), np.empty(R)
+    dl_lo, dl_hi = np.empty(R), np.empty(R)
+    rho_lo, rho_hi, rho = np.empty(R), np.empty(R), np.empty(R)
+    zero = np.zeros(R)
+    mu_floor = 0.01 * tol * f / m
+    for _ in range(max_iter):
+        ok, v, g = model.values(y, True)
+        slacks_kernel(v, model.lo, model.hi, c_lo, c_hi)
+        f, gf, Hf = objective_kernel(y, model.kind, model.h, True)
+        gap, m = _weights(c_lo, c_hi, l_lo, l_hi, W)
+        mu = gap / max(m, 1)
+        Hb = Hf
+        hessian_blocks(model.rseg, g, W, Hb)
+        kkt = KKT(model, Hb)
+        res = -model.eq_residual(y)
+        stats.newton += 1
+        # predictor
+        dya = kkt.solve(-gf, res)
+        j_vector(model.rseg, g, dya, dva)
+        _dual_steps(c_lo, c_hi, l_lo, l_hi, dva, zero, zero, dl_lo, dl_hi)
+        ap = min(_max_step(c_lo, dva, 1.0), _max_step(c_hi, -dva, 1.0))
+        ad = min(_max_step(l_lo, dl_lo, 1.0), _max_step(l_hi, dl_hi, 1.0))
+        pred = max(-ap * float(gf @ dya), 0.0)
+        stats.comp, stats.pred, stats.mu = gap / f, pred / f, mu
+        stats.gap = max(stats.comp, stats.pred)
+        if stats.gap <= tol and np.max(np.abs(res)) <= 1e-12 * max(1.0, np.max(np.abs(y))):
             stats.converged = True
             break
-        t *= _MU
-    stats.t = t
-    return y, t
+        mu_aff = _affine_mu(c_lo, c_hi, l_lo, l_hi, dva, dl_lo, dl_hi, ap, ad) / max(m, 1)
+        sigma = min((mu_aff / mu) ** 3, 1.0) if mu > 0 else 0.0
+        smu = max(sigma * mu, mu_floor)
+        # corrector
+        _corrector_rho(c_lo, c_hi, dva, dl_lo, dl_hi, smu, True, rho_lo, rho_hi, rho)
+        rhs = -gf
+        jt_vector(model.rseg, g, rho, rhs)
+        dy = kkt.solve(rhs, res)
+        j_vector(model.rseg, g, dy, dv)
+        merit0 = f + smu * log_barrier(c_lo, c_hi, 0.0)
+        slope = float(gf @ dy) - smu * _barrier_slope(c_lo, c_hi, dv)
+        if slope >= 0.0:                 # not a descent direction of the merit: centre
+            _corrector_rho(c_lo, c_hi, dva, dl_lo, dl_hi, smu, False, rho_lo, rho_hi, rho)
+            rhs = -gf
+            jt_vector(model.rseg, g, rho, rhs)
+            dy = kkt.solve(rhs, res)
+            j_vector(model.rseg, g, dy, dv)
+            slope = float(gf @ dy) - smu * _barrier_slope(c_lo, c_hi, dv)
+        _dual_steps(c_lo, c_hi, l_lo, l_hi, dv, rho_lo, rho_hi, dl_lo, dl_hi)
+        tau = max(_TAU, 1.0 - stats.comp)
+        step = min(_max_step(c_lo, dv, tau), _max_step(c_hi, -dv, tau))
+        ad = min(_max_step(l_lo, dl_lo, tau), _max_step(l_hi, dl_hi, tau))
+        c0_lo, c0_hi = c_lo.copy(), c_hi.copy()
+        why = []
+        for _ls in range(_MAX_LS):
+            yn = y + step * dy
+            stats.line_search += 1
+            okn, n_lo, n_hi = model.slacks(yn)
+            if not okn:
+                why.append("d")
+            elif not _ratio_ok(c0_lo, c0_hi, n_lo, n_hi, tau):
+                why.append("r")
+                step = _curved_step(c0_lo, c0_hi, n_lo, n_hi, dv, step, tau)
+                continue
+            if okn and _ratio_ok(c0_lo, c0_hi, n_lo, n_hi, tau):
+                fn, _, _ = objective_kernel(yn, model.kind, model.h, False)
+                if np.isfinite(fn):
+                    mn = fn + smu * log_barrier(n_lo, n_hi, 0.0)
+                    if mn <= merit0 + _ARMIJO * step * min(slope, 0.0):
+                        break
+                    why.append("m")
+            step *= 0.5
+        else:
+            break
+        if stats.trace is not None:
+            stats.trace.append((f, mu, sigma, step, ad, stats.comp, stats.pred, "".join(why)))
+        y = yn
+        c_lo, c_hi = n_lo, n_hi
+        l_lo += ad * dl_lo
+        l_hi += ad * dl_hi
+        _safeguard(c_lo, c_hi, l_lo, l_hi, smu, _KAPPA)
+    stats.times["interior point"] = stats.times.get("interior point", 0.0) + time.perf_counter() - t_enter
+    return y, (l_lo, l_hi)

@@ -13,8 +13,11 @@ one of three kinds (:mod:`preshape.timeopt.smooth` derives them):
 * 2, an end at rest: the mirror image (``u = u_{N-1} φ^(1/3)``, ``φ = 1 - θ``).
 
 Every quantity at a sample point ``(segment, θ)`` is a function of that segment's four
-slots ``(x_i, u_i, x_{i+1}, u_{i+1})``; the kernels return the barrier's value, its
-gradient and the Gauss-Newton Hessian (sum of ``g gᵀ / slack²``) per segment block.
+slots ``(x_i, u_i, x_{i+1}, u_{i+1})``. Every row (second order, speed, third order) is
+one linear form in the point's six *features* ``φ = (x, u, sd, j, sd u, sd x)`` (``j =
+du/dt``, the path jerk): ``value = w · φ``. :func:`rows_kernel` returns every row's value
+and its gradient over the four slots; the interior-point method
+(:mod:`preshape.timeopt._smooth_barrier`) works on those with the helpers below.
 """
 
 from __future__ import annotations
@@ -22,41 +25,54 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+#: Number of features per sample point (see the module docstring).
+N_FEAT = 6
+
 
 @njit(cache=True, inline="always")
-def local_state(y, i, kind, h, th, out):
-    """``(x, u, sd, j)`` at ``θ = th`` of segment ``i`` and their gradients over the slots.
-
-    ``out`` (4, 4) receives the gradients (rows: x, u, sd, j). Returns
-    ``(x, u, sd, j, ok)``; ``ok`` is False outside the domain (``x <= 0`` where the
-    speed's square root is taken, or a rest segment whose end acceleration has the wrong
-    sign)."""
-    for r in range(4):
-        for c in range(4):
-            out[r, c] = 0.0
+def _features(y, i, kind, h, th, F, D):
+    """Features ``F`` (6,) at ``θ = th`` of segment ``i`` and, if ``D`` has 6 rows, their
+    gradients over the slots ``D`` (6, 4). Returns False outside the domain (``x <= 0``
+    where the speed's square root is taken, or a rest segment whose end acceleration has
+    the wrong sign)."""
+    grad = D.shape[0] == 6
     if kind == 0:
         xi = y[2 * i]
         ui = y[2 * i + 1]
         uj = y[2 * i + 3]
         k = (uj - ui) / h
         u = ui + k * th * h
-        x = xi + h * (2.0 * th - th * th) * ui + h * th * th * uj
-        if x <= 0.0:
-            return x, u, 0.0, 0.0, False
+        c1 = h * (2.0 * th - th * th)
+        c3 = h * th * th
+        x = xi + c1 * ui + c3 * uj
+        if not x > 0.0:
+            return False
         sd = np.sqrt(x)
-        j = sd * k
-        out[0, 0] = 1.0
-        out[0, 1] = h * (2.0 * th - th * th)
-        out[0, 3] = h * th * th
-        out[1, 1] = 1.0 - th
-        out[1, 3] = th
-        for c in range(4):
-            out[2, c] = out[0, c] / (2.0 * sd)
-        out[3, 1] = -sd / h
-        out[3, 3] = sd / h
-        for c in range(4):
-            out[3, c] += k * out[2, c]
-        return x, u, sd, j, True
+        F[0] = x
+        F[1] = u
+        F[2] = sd
+        F[3] = sd * k
+        F[4] = sd * u
+        F[5] = sd * x
+        if grad:
+            for r in range(6):
+                for c in range(4):
+                    D[r, c] = 0.0
+            D[0, 0] = 1.0
+            D[0, 1] = c1
+            D[0, 3] = c3
+            D[1, 1] = 1.0 - th
+            D[1, 3] = th
+            q = 0.5 / sd
+            for c in range(4):
+                ds = D[0, c] * q
+                D[2, c] = ds
+                D[3, c] = k * ds
+                D[4, c] = u * ds + sd * D[1, c]
+                D[5, c] = x * ds + sd * D[0, c]
+            D[3, 1] -= sd / h
+            D[3, 3] += sd / h
+        return True
     if kind == 1:
         p = y[2 * i + 3]
         slot = 3
@@ -67,141 +83,190 @@ def local_state(y, i, kind, h, th, out):
         slot = 1
         phi = 1.0 - th
         sign = -1.0
-    if p <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, False
+    if not p > 0.0:
+        return False
     c13 = phi ** (1.0 / 3.0)
     c43 = phi * c13
     u = sign * p * c13
     x = 1.5 * h * p * c43
     sd = np.sqrt(x)
     j = p * np.sqrt(p) * np.sqrt(1.5 * h) / (3.0 * h)
-    # d/dp, then the chain d p / d slot = sign
-    out[0, slot] = sign * 1.5 * h * c43
-    out[1, slot] = c13          # d(sign p c13)/d slot = sign * sign * c13
-    out[2, slot] = sign * sd / (2.0 * p)
-    out[3, slot] = sign * 1.5 * j / p
-    return x, u, sd, j, True
-
-
-@njit(cache=True, inline="always")
-def _add(slack, sg, g, i, omega, relax, acc, grad, H, gw, Hw, want, ns):
-    """One barrier term ``-log(slack + omega)`` (omega only if ``relax``); the slack's
-    gradient is ``sg * g``."""
-    sl = slack + omega if relax else slack
-    if slack < acc[1]:
-        acc[1] = slack
-    if not sl > 0.0:
-        acc[2] = 1.0
-        return True
-    acc[0] += -np.log(sl)
-    if want:
-        inv = 1.0 / sl
-        inv2 = inv * inv
-        base = 2 * i
-        for a in range(4):
-            grad[base + a] -= sg * g[a] * inv
-            for b in range(4):
-                H[i, a, b] += g[a] * g[b] * inv2
-        if relax:
-            gw[0] -= inv
-            Hw[0] += inv2
-            for a in range(4):
-                ns[base + a] += sg * g[a] * inv2
+    F[0] = x
+    F[1] = u
+    F[2] = sd
+    F[3] = j
+    F[4] = sd * u
+    F[5] = sd * x
+    if grad:
+        for r in range(6):
+            for c in range(4):
+                D[r, c] = 0.0
+        # d/dp, then the chain d p / d slot = sign
+        dx = sign * 1.5 * h * c43
+        du = c13                       # d(sign p c13)/d slot = sign * sign * c13
+        ds = sign * sd / (2.0 * p)
+        D[0, slot] = dx
+        D[1, slot] = du
+        D[2, slot] = ds
+        D[3, slot] = sign * 1.5 * j / p
+        D[4, slot] = u * ds + sd * du
+        D[5, slot] = x * ds + sd * dx
     return True
 
 
 @njit(cache=True)
-def barrier_kernel(y, omega, kind, H_seg, seg2, th2, a2, b2, v2, U2, L2, vc2,
-                   seg3, th3, A3, B3, C3, D3, E3, F3, lo3, hi3, want):
-    """The barrier ``sum -log(slack + omega)`` over every row at every sample.
+def rows_kernel(y, kind, h, pseg, pth, rptr, w, v, g, want):
+    """Every row's value ``v`` (R,) and, if ``want``, its gradient ``g`` (R, 4) over its
+    segment's slots, written in place.
 
-    Rows (all normalized by their scales): second order ``L <= a u + b x + v sd <= U``,
-    the speed cap ``x <= vc`` (``vc`` <= 0: none), third order ``lo <= A j + sd (B u + C x
-    + D) + E x + F u <= hi``. Returns ``(value, min_slack, ok, grad, H, gw, Hw, ns)``:
-    ``ok`` False outside the domain or where a slack is not positive; ``grad``
-    (2 (N+1),), ``H`` (N, 4, 4) Gauss-Newton blocks; ``gw``, ``Hw`` and ``ns`` the terms
-    of ``omega`` (the phase-one variable) when ``omega`` is finite (else rows are not
-    relaxed)."""
-    N = kind.size
-    nv = 2 * (N + 1)
-    relax = np.isfinite(omega)
-    om = omega if relax else 0.0
-    grad = np.zeros(nv)
-    H = np.zeros((N, 4, 4)) if want else np.zeros((1, 4, 4))
-    gw = np.zeros(1)
-    Hw = np.zeros(1)
-    ns = np.zeros(nv)
-    acc = np.zeros(3)         # value, smallest slack, 1 if a slack is not positive
-    acc[1] = np.inf
-    G = np.zeros((4, 4))
-    g = np.zeros(4)
-    for k in range(seg2.size):
-        i = seg2[k]
-        x, u, sd, j, ok = local_state(y, i, kind[i], H_seg[i], th2[k], G)
-        if not ok:
-            return np.inf, -np.inf, False, grad, H, gw, Hw, ns
-        for r in range(a2.shape[1]):
-            val = a2[k, r] * u + b2[k, r] * x + v2[k, r] * sd
-            for c in range(4):
-                g[c] = a2[k, r] * G[1, c] + b2[k, r] * G[0, c] + v2[k, r] * G[2, c]
-            if np.isfinite(U2[k, r]):
-                if not _add(U2[k, r] - val, -1.0, g, i, om, relax, acc, grad, H, gw, Hw, want, ns):
-                    return np.inf, -np.inf, False, grad, H, gw, Hw, ns
-            if np.isfinite(L2[k, r]):
-                if not _add(val - L2[k, r], 1.0, g, i, om, relax, acc, grad, H, gw, Hw, want, ns):
-                    return np.inf, -np.inf, False, grad, H, gw, Hw, ns
-        if vc2[k] > 0.0:
-            for c in range(4):
-                g[c] = -G[0, c] / vc2[k]
-            if not _add(1.0 - x / vc2[k], 1.0, g, i, om, relax, acc, grad, H, gw, Hw, want, ns):
-                return np.inf, -np.inf, False, grad, H, gw, Hw, ns
-    for k in range(seg3.size):
-        i = seg3[k]
-        x, u, sd, j, ok = local_state(y, i, kind[i], H_seg[i], th3[k], G)
-        if not ok:
-            return np.inf, -np.inf, False, grad, H, gw, Hw, ns
-        for r in range(A3.shape[1]):
-            P = B3[k, r] * u + C3[k, r] * x + D3[k, r]
-            val = A3[k, r] * j + sd * P + E3[k, r] * x + F3[k, r] * u
-            for c in range(4):
-                g[c] = (A3[k, r] * G[3, c] + P * G[2, c]
-                        + sd * (B3[k, r] * G[1, c] + C3[k, r] * G[0, c])
-                        + E3[k, r] * G[0, c] + F3[k, r] * G[1, c])
-            if np.isfinite(hi3[k, r]):
-                if not _add(hi3[k, r] - val, -1.0, g, i, om, relax, acc, grad, H, gw, Hw, want, ns):
-                    return np.inf, -np.inf, False, grad, H, gw, Hw, ns
-            if np.isfinite(lo3[k, r]):
-                if not _add(val - lo3[k, r], 1.0, g, i, om, relax, acc, grad, H, gw, Hw, want, ns):
-                    return np.inf, -np.inf, False, grad, H, gw, Hw, ns
-    if acc[2] > 0.0:
-        return np.inf, acc[1], False, grad, H, gw, Hw, ns
-    return acc[0], acc[1], True, grad, H, gw, Hw, ns
+    Point ``p`` is ``(pseg[p], pth[p])``; its rows are ``rptr[p]:rptr[p + 1]``, row ``r``
+    has the weights ``w[r]`` (6,) on the point's features. Returns False (``v`` partly
+    written) if a point lies outside the domain."""
+    F = np.empty(N_FEAT)
+    D = np.empty((N_FEAT, 4)) if want else np.empty((1, 4))
+    for p in range(pseg.size):
+        i = pseg[p]
+        if not _features(y, i, kind[i], h[i], pth[p], F, D):
+            return False
+        for r in range(rptr[p], rptr[p + 1]):
+            acc = 0.0
+            for f in range(N_FEAT):
+                acc += w[r, f] * F[f]
+            v[r] = acc
+            if want:
+                for c in range(4):
+                    acc = 0.0
+                    for f in range(N_FEAT):
+                        acc += w[r, f] * D[f, c]
+                    g[r, c] = acc
+    return True
 
 
 @njit(cache=True)
-def rows_kernel(y, kind, H_seg, seg, th, a2, b2, v2, A3, B3, C3, D3, E3, F3):
-    """Row values at samples (for checks and messages): ``(x, sd, val2, val3)``.
+def slacks_kernel(v, lo, hi, c_lo, c_hi):
+    """Slacks ``v - lo`` and ``hi - v`` (``inf`` where the bound is absent) in place;
+    returns the smallest finite slack."""
+    smin = np.inf
+    for r in range(v.size):
+        a = v[r] - lo[r]
+        b = hi[r] - v[r]
+        c_lo[r] = a
+        c_hi[r] = b
+        if a < smin:
+            smin = a
+        if b < smin:
+            smin = b
+    return smin
 
-    ``val2`` (n, m2) ``= a u + b x + v sd``; ``val3`` (n, m3) the third-order rows
-    (pass arrays with 0 columns for a kind that is not wanted). ``x`` is NaN outside the
-    domain."""
-    n = seg.size
-    G = np.zeros((4, 4))
-    xs = np.empty(n)
-    sds = np.empty(n)
-    val2 = np.empty((n, a2.shape[1]))
-    val3 = np.empty((n, A3.shape[1]))
-    for k in range(n):
-        i = seg[k]
-        x, u, sd, j, ok = local_state(y, i, kind[i], H_seg[i], th[k], G)
-        xs[k] = x if ok else np.nan
-        sds[k] = sd
-        for r in range(a2.shape[1]):
-            val2[k, r] = a2[k, r] * u + b2[k, r] * x + v2[k, r] * sd
-        for r in range(A3.shape[1]):
-            val3[k, r] = (A3[k, r] * j + sd * (B3[k, r] * u + C3[k, r] * x + D3[k, r])
-                          + E3[k, r] * x + F3[k, r] * u)
-    return xs, sds, val2, val3
+
+@njit(cache=True)
+def log_barrier(c_lo, c_hi, shift):
+    """``-sum log(c + shift)`` over the finite slacks (``inf`` if one is not positive).
+
+    The logarithm of products of up to eight slacks at a time (one ``log`` per eight
+    terms); a product outside ``[1e-280, 1e280]`` is taken term by term."""
+    acc = 0.0
+    prod = 1.0
+    k = 0
+    for r in range(c_lo.size):
+        for side in range(2):
+            a = c_lo[r] if side == 0 else c_hi[r]
+            if a < np.inf:
+                a += shift
+                if not a > 0.0:
+                    return np.inf
+                prod *= a
+                k += 1
+                if k == 8:
+                    if 1e-280 < prod < 1e280:
+                        acc -= np.log(prod)
+                    else:
+                        return _log_barrier_terms(c_lo, c_hi, shift)
+                    prod = 1.0
+                    k = 0
+    if k:
+        if 1e-280 < prod < 1e280:
+            acc -= np.log(prod)
+        else:
+            return _log_barrier_terms(c_lo, c_hi, shift)
+    return acc
+
+
+@njit(cache=True)
+def _log_barrier_terms(c_lo, c_hi, shift):
+    acc = 0.0
+    for r in range(c_lo.size):
+        a = c_lo[r]
+        if a < np.inf:
+            acc -= np.log(a + shift)
+        b = c_hi[r]
+        if b < np.inf:
+            acc -= np.log(b + shift)
+    return acc
+
+
+@njit(cache=True)
+def hessian_blocks(rseg, g, W, Hb):
+    """``Hb[seg_r] += W_r g_r g_rᵀ`` over the rows (Gauss-Newton blocks, (N, 4, 4))."""
+    acc = np.zeros(10)
+    cur = -1
+    for r in range(rseg.size + 1):
+        i = rseg[r] if r < rseg.size else -2
+        if i != cur:
+            if cur >= 0:
+                k = 0
+                for a in range(4):
+                    for b in range(a, 4):
+                        Hb[cur, a, b] += acc[k]
+                        if b != a:
+                            Hb[cur, b, a] += acc[k]
+                        acc[k] = 0.0
+                        k += 1
+            cur = i
+        if r == rseg.size:
+            break
+        wr = W[r]
+        if wr == 0.0:
+            continue
+        g0 = g[r, 0]
+        g1 = g[r, 1]
+        g2 = g[r, 2]
+        g3 = g[r, 3]
+        w0 = wr * g0
+        w1 = wr * g1
+        w2 = wr * g2
+        w3 = wr * g3
+        acc[0] += w0 * g0
+        acc[1] += w0 * g1
+        acc[2] += w0 * g2
+        acc[3] += w0 * g3
+        acc[4] += w1 * g1
+        acc[5] += w1 * g2
+        acc[6] += w1 * g3
+        acc[7] += w2 * g2
+        acc[8] += w2 * g3
+        acc[9] += w3 * g3
+
+
+@njit(cache=True)
+def jt_vector(rseg, g, rho, out):
+    """``out[2 seg_r + a] += rho_r g_r[a]`` (``Jᵀ rho``; ``out`` (2 (N+1),))."""
+    for r in range(rseg.size):
+        q = rho[r]
+        if q == 0.0:
+            continue
+        base = 2 * rseg[r]
+        for a in range(4):
+            out[base + a] += q * g[r, a]
+
+
+@njit(cache=True)
+def j_vector(rseg, g, dy, out):
+    """``out_r = g_r · dy[2 seg_r : 2 seg_r + 4]`` (``J dy``; ``out`` (R,))."""
+    for r in range(rseg.size):
+        base = 2 * rseg[r]
+        out[r] = (g[r, 0] * dy[base] + g[r, 1] * dy[base + 1] + g[r, 2] * dy[base + 2]
+                  + g[r, 3] * dy[base + 3])
 
 
 @njit(cache=True)
@@ -248,3 +313,4 @@ def objective_kernel(y, kind, H_seg, want):
                 grad[2 * i + slot] += -1.5 * h / (xv * r)
                 H[i, slot, slot] += 2.25 * h / (xv * xv * r)
     return f, grad, H
+

@@ -68,8 +68,8 @@ from ._messages import where
 from ._problem import ConstraintSet, check_args
 from ._reachability import BIG
 from ._segments import segment_times
-from ._smooth_barrier import BarrierStats, Model, kkt_solve, phase_one, phase_two
-from ._smooth_kernels import rows_kernel
+from ._smooth_barrier import BarrierStats, Model, interior_point, kkt_solve, phase_one
+from ._smooth_kernels import objective_kernel, rows_kernel
 from .constraints import (Constraint, JointAccelerationLimit, JointTorqueLimit,
                           JointVelocityLimit, ToolSpeedLimit)
 from .result import TimeOptimalResult
@@ -90,7 +90,9 @@ _GRADE_LEVELS = 12     # halvings of the end segments at rest
 _MARGIN_ROUNDS = 2     # rounds of margins before the samples are refined
 _MARGIN_SAFETY = 1.5   # factor on a check point's excess that a margin takes
 _START_SLACK = 1e-3   # smallest relative slack of the scaled-down start
-_SMOOTH_WINDOW = 0.02  # moving-average window of the start profile, fraction of N
+_BULGE_TOL = 1e-4     # gap at which margins are taken from the rows' dips between samples
+_START_WINDOWS = 8    # the start's time windows: T 2^-k, k = 8 ... 0
+_BACK_IN = (0.0, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 0.1, 0.5, 1.0)  # steps toward the inside after a margin
 
 
 # ------------------------------------------------------------------ the result
@@ -293,31 +295,72 @@ def solve_smooth(robot: Robot, path: JointPath, *, n_grid: int = 1000,
     task = _Task(robot, path, second, third, bool(friction), float(sd_start)**2,
                  float(sd_end)**2, _grid(path, int(n_grid), sd_start == 0.0, sd_end == 0.0))
     pts = _Points(task)
-    model, info = pts.model()
+    model = pts.model()
+    t_setup = time.perf_counter()
     y = _start(task, model, warm)
     stats = BarrierStats()
+    stats.times["rows"] = t_setup - t_start - t_warm
     y, smin = phase_one(model, y, _START_SLACK, stats)
+    stats.times["start"] = time.perf_counter() - t_setup
     if smin <= 0:
-        raise InfeasibleError(_infeasible_message(task, pts, info, model, y))
-    y, t_bar = phase_two(model, y, tol, stats)
+        raise InfeasibleError(_infeasible_message(task, pts, y))
+    y_in = y                                  # strictly inside: the way back in after a margin
+    y, lam = interior_point(model, y, max(tol, _BULGE_TOL), stats)
+    t0 = time.perf_counter()
+    bulged = pts.widen_by_bulge(y)
+    if bulged:
+        model = pts.model()
+    stats.times["check"] = time.perf_counter() - t0
+    if bulged:
+        y, lam = _resolve(model, y, y_in, lam, tol, stats, task, pts)
+    elif tol < _BULGE_TOL:
+        y, lam = interior_point(model, y, tol, stats, lam=lam, mu0=stats.mu)
     refinements = 0
     while True:
+        t0 = time.perf_counter()
         bad = pts.check(y)
         if not bad.any() or refinements >= _MAX_REFINE:
+            stats.times["check"] += time.perf_counter() - t0
             break
         refinements += 1
         if refinements <= _MARGIN_ROUNDS:
             pts.widen()
         else:
             pts.refine(bad)
-        model, info = pts.model()
-        y, smin = phase_one(model, y, 0.0, stats)
-        if smin <= 0:
-            raise InfeasibleError(_infeasible_message(task, pts, info, model, y))
-        y, t_bar = phase_two(model, y, tol, stats, t0=t_bar / 400.0)
+            lam = None
+        model = pts.model()
+        stats.times["check"] += time.perf_counter() - t0
+        y, lam = _resolve(model, y, y_in, lam, tol, stats, task, pts)
     excess = float(pts.last_excess)
+    stats.times["warm_start"] = t_warm
     return _result(task, warm, y, stats, refinements, excess, pts,
                    time.perf_counter() - t_start, t_warm, tol)
+
+
+def _resolve(model: Model, y: np.ndarray, y_in: np.ndarray, lam, tol: float, stats: BarrierStats,
+             task: _Task, pts: _Points):
+    """Solve again after the bounds came in (or samples were added): from the first point
+    on the way from ``y`` to the strictly feasible ``y_in`` that is strictly feasible (the
+    equalities hold on that whole segment), with the last multipliers; a phase one if none
+    is."""
+    for beta in _BACK_IN:
+        yb = y + beta * (y_in - y)
+        if model.min_slack(yb) > 0.0:
+            break
+    else:
+        yb, smin = phase_one(model, y, 0.0, stats)
+        if smin <= 0:
+            raise InfeasibleError(_infeasible_message(task, pts, yb))
+        lam = None
+    if lam is not None and lam[0].size != model.n_rows:
+        lam = None
+    mu0 = None
+    if lam is not None:
+        ok, c_lo, c_hi = model.slacks(yb)
+        fin_lo, fin_hi = np.isfinite(c_lo), np.isfinite(c_hi)
+        mu0 = float((lam[0][fin_lo] @ c_lo[fin_lo] + lam[1][fin_hi] @ c_hi[fin_hi])
+                    / max(model.n_terms, 1))
+    return interior_point(model, yb, tol, stats, lam=lam, mu0=mu0)
 
 
 # ------------------------------------------------------------------ the parts
@@ -445,8 +488,15 @@ class _KnownPath(JointPath):
 
 
 class _Points:
-    """The sample points of every segment (``θ`` in ``[0, 1]``), their evaluation, the
-    kernel model built from them and the check between them."""
+    """The sample points of every segment, the rows at them, the model the solver sees
+    and the check between them.
+
+    Segment ``i`` is solved at the points ``thetas[i]`` (``θ`` in ``[0, 1]``; at first
+    ``0, 1/2, 1``) and checked at their midpoints; the rows at both are evaluated once per
+    set of points (:meth:`build`) into a dense table: per point, the second-order rows,
+    the speed row (``x / vcap <= 1``) and the third-order rows, each a linear form in the
+    point's features (:mod:`~preshape.timeopt._smooth_kernels`), normalized by its scale.
+    """
 
     def __init__(self, task: _Task) -> None:
         self.task = task
@@ -455,8 +505,9 @@ class _Points:
         N = task.grid.s.size - 1
         self.thetas: list[np.ndarray] = [np.array(_BASE_THETAS)] * N
         self.last_excess = 0.0
-        self.margin2: np.ndarray | None = None   # (N, m2) relative margins per segment
-        self.margin3: np.ndarray | None = None   # (N, m3)
+        self.margin: np.ndarray | None = None     # (N, K) relative margins per segment
+        self._excess: np.ndarray | None = None
+        self.build()
 
     # ----------------------------------------------------------- evaluation
     def _evaluate(self, seg: np.ndarray, th: np.ndarray):
@@ -470,74 +521,99 @@ class _Points:
         su = np.unique(s)
         prob = self.cset.evaluate(su)
         iu = np.searchsorted(su, s)
-        rows3 = None
+        rows3 = []
         if task.third:
             stretch = task.grid.stretch[seg]
             # one point per (stretch, s): a knot's grid point belongs to both stretches
-            key = np.stack([stretch, iu], axis=1)
-            uk, inv = np.unique(key, axis=0, return_inverse=True)
+            key = stretch * su.size + iu           # sorted by stretch, then s
+            ukey, inv = np.unique(key, return_inverse=True)
             inv = inv.ravel()
-            q, dq, ddq = self.path.evaluate(su[uk[:, 1]])
-            smp = ThirdOrderSamples(task.robot, self.path, su[uk[:, 1]], q, dq, ddq, uk[:, 0])
+            st_u, iu_u = ukey // su.size, ukey % su.size
+            q, dq, ddq = self.path.evaluate(su[iu_u])
+            smp = ThirdOrderSamples(task.robot, self.path, su[iu_u], q, dq, ddq, st_u)
             rows3 = [con.rows(smp, task.friction) for con in task.third]
             rows3 = [RateRows(A=r.A[inv], B=r.B[inv], C=r.C[inv], D=r.D[inv], E=r.E[inv],
                               F=r.F[inv], lo=r.lo, hi=r.hi, names=r.names, unit=r.unit)
                      for r in rows3]
         return s, prob, iu, rows3
 
-    def _arrays(self, seg, th, want2, prob, iu, rows3):
+    def build(self) -> None:
+        """Evaluate every row at the solve points and their midpoints (the dense table)."""
+        task = self.task
+        seg, th, is_solve = _points_of(self.thetas)
+        s, prob, iu, rows3 = self._evaluate(seg, th)
+        P = seg.size
         S2 = self.cset.scales(prob)
-        sel = np.flatnonzero(want2)
-        i2 = iu[sel]
-        vc = prob.vcap[i2]
-        d2 = dict(seg2=seg[sel], th2=th[sel], a2=prob.a[i2] / S2, b2=prob.b[i2] / S2,
-                  v2=prob.v[i2] / S2, U2=prob.U0[i2] / S2, L2=prob.L0[i2] / S2,
-                  vc2=np.where(vc >= 0.999 * BIG, 0.0, vc))
+        m2 = S2.size
+        vc = prob.vcap[iu]
+        has_vc = vc < 0.999 * BIG
+        names = list(prob.names) + ["speed"]
+        units = list(prob.units) + [""]
         if rows3:
             cat = {k: np.hstack([getattr(r, k) for r in rows3]) for k in "ABCDEF"}
-            lo = np.concatenate([np.broadcast_to(r.lo, (len(r.names),)) for r in rows3])
-            hi = np.concatenate([np.broadcast_to(r.hi, (len(r.names),)) for r in rows3])
-            top = np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0), np.where(np.isfinite(hi),
-                                                                                  np.abs(hi), 0))
+            lo3 = np.concatenate([np.broadcast_to(r.lo, (len(r.names),)) for r in rows3])
+            hi3 = np.concatenate([np.broadcast_to(r.hi, (len(r.names),)) for r in rows3])
+            top = np.maximum(np.where(np.isfinite(lo3), np.abs(lo3), 0),
+                             np.where(np.isfinite(hi3), np.abs(hi3), 0))
             S3 = np.where(top > 0, top, 1.0)
-            n3 = seg.size
-            d3 = dict(seg3=seg, th3=th, **{f"{k}3": np.ascontiguousarray(cat[k] / S3) for k in "ABCDEF"},
-                      lo3=np.ascontiguousarray(np.broadcast_to(lo / S3, (n3, lo.size))),
-                      hi3=np.ascontiguousarray(np.broadcast_to(hi / S3, (n3, hi.size))))
-            names3 = [nm for r in rows3 for nm in r.names]
-            units3 = [u for r in rows3 for u in r.unit]
+            names += [nm for r in rows3 for nm in r.names]
+            units += [u for r in rows3 for u in r.unit]
         else:
-            z = np.zeros((0, 0))
-            d3 = dict(seg3=np.zeros(0, np.int64), th3=np.zeros(0), A3=z, B3=z, C3=z, D3=z, E3=z,
-                      F3=z, lo3=z, hi3=z)
-            S3, names3, units3 = np.zeros(0), [], []
-        info = dict(S2=S2, S3=S3, names2=prob.names, units2=prob.units, names3=names3,
-                    units3=units3, prob=prob, iu=iu)
-        return d2, d3, info
-
-    def _flat(self, thetas):
-        seg = np.concatenate([np.full(t.size, i, dtype=np.int64) for i, t in enumerate(thetas)])
-        th = np.concatenate(thetas)
-        return seg, th
-
-    def _want2(self, seg, th):
-        """Second-order rows: every point but the duplicated segment ends (θ = 1 except on
-        the last segment) and the ends at rest (held still there)."""
-        kind = self.task.kind
+            S3 = np.zeros(0)
+        m3 = S3.size
+        K = m2 + 1 + m3
+        # features: (x, u, sd, j, sd u, sd x)
+        W = np.zeros((P, K, 6))
+        W[:, :m2, 0] = prob.b[iu] / S2
+        W[:, :m2, 1] = prob.a[iu] / S2
+        W[:, :m2, 2] = prob.v[iu] / S2
+        W[:, m2, 0] = np.where(has_vc, 1.0 / np.where(has_vc, vc, 1.0), 0.0)
+        lo = np.full((P, K), -np.inf)
+        hi = np.full((P, K), np.inf)
+        lo[:, :m2] = prob.L0[iu] / S2
+        hi[:, :m2] = prob.U0[iu] / S2
+        hi[:, m2] = np.where(has_vc, 1.0, np.inf)
+        if m3:
+            for f, key in enumerate("EFDABC"):
+                W[:, m2 + 1:, f] = cat[key] / S3
+            lo[:, m2 + 1:] = lo3 / S3
+            hi[:, m2 + 1:] = hi3 / S3
+        # second-order and speed rows: every solve point but the duplicated segment ends
+        # (θ = 1 except on the last segment) and the ends at rest (held still there)
+        kind = task.kind
         N = kind.size
-        want = th < 1.0
-        want |= (seg == N - 1) & (th == 1.0)
-        want &= ~((kind[seg] == 1) & (th == 0.0))
-        want &= ~((kind[seg] == 2) & (th == 1.0))
-        return want
+        want2 = (th < 1.0) | ((seg == N - 1) & (th == 1.0))
+        want2 &= ~((kind[seg] == 1) & (th == 0.0))
+        want2 &= ~((kind[seg] == 2) & (th == 1.0))
+        use = np.zeros((P, K), dtype=bool)
+        use[:, :m2 + 1] = (is_solve & want2)[:, None]
+        use[:, m2 + 1:] = is_solve[:, None]
+        use &= np.isfinite(lo) | np.isfinite(hi)
+        self.seg, self.th, self.s, self.is_solve = seg, th, s, is_solve
+        self.W, self.lo, self.hi, self.use = W, lo, hi, use
+        self.K, self.m2 = K, m2
+        self.scale = np.concatenate([S2, [1.0], S3])
+        self.names, self.units = names, units
+        self.rptr_full = np.arange(0, P * K + 1, K, dtype=np.int64)
+        self.W_flat = np.ascontiguousarray(W.reshape(P * K, 6))
+        self._v = np.empty(P * K)
+        self._g = np.empty((P * K, 4))
 
-    def model(self) -> tuple[Model, dict]:
-        """The kernel model on the current points."""
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The table's bounds with the margins in (a grid point's second-order and speed
+        rows take the larger margin of the two segments it ends and starts)."""
+        if self.margin is None:
+            return self.lo, self.hi
+        mg = self.margin[self.seg]
+        first = (self.th == 0.0) & (self.seg > 0)
+        prev = self.margin[np.maximum(self.seg - 1, 0)]
+        k2 = self.m2 + 1
+        mg[:, :k2] = np.where(first[:, None], np.maximum(mg[:, :k2], prev[:, :k2]), mg[:, :k2])
+        return self.lo + mg, self.hi - mg
+
+    def model(self) -> Model:
+        """The solver's model: the used rows of the table at the solve points."""
         task = self.task
-        seg, th = self._flat(self.thetas)
-        s, prob, iu, rows3 = self._evaluate(seg, th)
-        d2, d3, info = self._arrays(seg, th, self._want2(seg, th), prob, iu, rows3)
-        info.update(seg=seg, th=th, s=s)
         h = np.diff(task.grid.s)
         kind = task.kind
         N = kind.size
@@ -548,111 +624,194 @@ class _Points:
             eq[-1] = [1.0, 1.5 * h[-1], 0.0, 0.0]
         fixed = np.zeros(2 * (N + 1), dtype=bool)
         fixed[[0, 1, 2 * N, 2 * N + 1]] = True
-        if self.margin2 is not None:
-            seg2, th2 = d2["seg2"], d2["th2"]
-            mg = self.margin2[seg2]
-            prev = np.maximum(seg2 - 1, 0)      # a grid point ends the segment before it too
-            mg = np.where(((th2 == 0.0) & (seg2 > 0))[:, None], np.maximum(mg, self.margin2[prev]), mg)
-            d2["U2"] = d2["U2"] - mg
-            d2["L2"] = d2["L2"] + mg
-            d2["vc2"] = np.where(d2["vc2"] > 0, d2["vc2"] * (1.0 - mg.max(axis=1, initial=0.0)),
-                                 0.0)
-        if self.margin3 is not None and d3["seg3"].size:
-            mg = self.margin3[d3["seg3"]]
-            d3["hi3"] = d3["hi3"] - mg
-            d3["lo3"] = d3["lo3"] + mg
-        m = Model(kind=kind, h=h, eq=eq, fixed=fixed, **d2, **d3)
-        return m, info
+        lo, hi = self._bounds()
+        use = self.use
+        pts = np.flatnonzero(use.any(axis=1))
+        counts = use[pts].sum(axis=1)
+        rptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        sel = use[pts]
+        return Model(kind=kind, h=h, eq=eq, fixed=fixed, pseg=self.seg[pts],
+                     pth=self.th[pts].astype(float), rptr=rptr,
+                     w=np.ascontiguousarray(self.W[pts][sel]),
+                     lo=np.ascontiguousarray(lo[pts][sel]), hi=np.ascontiguousarray(hi[pts][sel]))
+
+    def values(self, y: np.ndarray) -> np.ndarray | None:
+        """Every row of the table at ``y``, shape (P, K) (None outside the domain)."""
+        task = self.task
+        ok = rows_kernel(y, task.kind, np.diff(task.grid.s), self.seg, self.th.astype(float),
+                         self.rptr_full, self.W_flat, self._v, self._g, False)
+        return self._v.reshape(self.seg.size, self.K) if ok else None
 
     # ----------------------------------------------------------- the check
     def check(self, y: np.ndarray) -> np.ndarray:
-        """Segments where a row may exceed its bound between the samples, shape (N,) bool.
+        """Segments where a row may exceed its bound between the solve points, shape (N,)
+        bool.
 
-        Every row is evaluated at the midpoint of each pair of neighbouring samples; with
-        ``dev`` its distance above the chord of the pair, the row's largest value on the
-        pair is estimated by ``max(f_a, f_b) + max(dev, 0)`` (exact for a quadratic) and by
-        the midpoint's value; a segment is flagged where either exceeds the bound by more
-        than :data:`CHECK_TOL` of the row's scale. :meth:`widen` turns the deviations into
-        margins."""
-        mids = [0.5 * (t[:-1] + t[1:]) for t in self.thetas]
-        both = [np.unique(np.concatenate([t, m])) for t, m in zip(self.thetas, mids, strict=True)]
-        seg, th = self._flat(both)
-        is_mid = np.concatenate([np.isin(b, m) for b, m in zip(both, mids, strict=True)])
-        s, prob, iu, rows3 = self._evaluate(seg, th)
-        d2, d3, info = self._arrays(seg, th, np.ones(seg.size, bool), prob, iu, rows3)
-        task = self.task
-        kind, h = task.kind, np.diff(task.grid.s)
-        N = kind.size
-        x, sd, v2, v3 = rows_kernel(y, kind, h, seg, th, d2["a2"], d2["b2"], d2["v2"],
-                                    d3["A3"], d3["B3"], d3["C3"], d3["D3"], d3["E3"], d3["F3"])
-        k = np.flatnonzero(is_mid)
-        vc = d2["vc2"]
-        sp = np.where(vc > 0, x / np.where(vc > 0, vc, 1.0), 0.0)[:, None]
-        parts = [(v2, d2["U2"], d2["L2"]),
-                 (sp, np.where(vc > 0, 1.0, np.inf)[:, None], np.full_like(sp, -np.inf))]
-        if v3.shape[1]:
-            parts.append((v3, d3["hi3"], d3["lo3"]))
-        worst = np.full(N, -np.inf)
-        self._excess = []
-        for v, hi, lo in parts:
-            with np.errstate(invalid="ignore"):
-                dev = v[k] - 0.5 * (v[k - 1] + v[k + 1])
-                top = np.maximum(v[k - 1], v[k + 1]) + np.maximum(dev, 0.0)
-                bot = np.minimum(v[k - 1], v[k + 1]) + np.minimum(dev, 0.0)
-                e = np.maximum(np.maximum(top, v[k]) - hi[k], lo[k] - np.minimum(bot, v[k]))
-                e = np.where(np.isnan(e) | np.isnan(x[k])[:, None], np.inf, e)
-                e = np.where(np.isinf(e) & (e < 0), -1.0, e)
-            w = np.full((N, v.shape[1]), -1.0)
-            np.maximum.at(w, seg[k], e)
-            d = np.zeros((N, v.shape[1]))
-            np.maximum.at(d, seg[k], np.nan_to_num(np.abs(dev), nan=0.0))
-            self._excess.append((w, d))
-            worst = np.maximum(worst, w.max(axis=1, initial=-1.0))
-        self.last_excess = max(float(np.max(worst)), 0.0)
-        return worst > CHECK_TOL
+        On every pair of neighbouring solve points each row's slack is the quadratic
+        through its values at the pair and their midpoint; where that quadratic's minimum
+        on the pair (at the vertex if it lies inside, else at an end) is below
+        ``-CHECK_TOL`` of the row's scale, the segment is flagged. :meth:`widen` turns
+        those excesses into margins."""
+        N = self.task.kind.size
+        v = self.values(y)
+        lo, hi = self.lo, self.hi                  # the limits themselves, not the margins
+        if v is None:
+            self._excess = np.full((N, self.K), np.inf)
+            self.last_excess = np.inf
+            return np.ones(N, dtype=bool)
+        k = np.flatnonzero(~self.is_solve)          # a midpoint: its neighbours are solve points
+        with np.errstate(invalid="ignore"):
+            e = np.maximum(_quad_excess(hi[k - 1] - v[k - 1], hi[k] - v[k], hi[k + 1] - v[k + 1]),
+                           _quad_excess(v[k - 1] - lo[k - 1], v[k] - lo[k], v[k + 1] - lo[k + 1]))
+        e = np.where(np.isnan(e), -1.0, e)
+        w = _segment_max(self.seg[k], e, N)
+        self._excess = w
+        self.last_excess = max(float(np.max(w, initial=-1.0)), 0.0)
+        return (w > CHECK_TOL).any(axis=1)
 
     def widen(self) -> None:
         """Margins from the last check: in a flagged segment each row's bound comes in,
-        at all its samples, by :data:`_MARGIN_SAFETY` times its estimated excess (plus
-        :data:`CHECK_TOL`; a speed row's margin goes to every row)."""
-        (w2, _), (ws, _), *rest = self._excess
-        add2 = np.where(w2 > CHECK_TOL, _MARGIN_SAFETY * w2 + CHECK_TOL, 0.0)
-        add_s = np.where(ws > CHECK_TOL, _MARGIN_SAFETY * ws + CHECK_TOL, 0.0)
-        add2 = np.maximum(add2, add_s)
-        self.margin2 = add2 if self.margin2 is None else self.margin2 + add2
-        if rest:
-            w3, _ = rest[0]
-            add3 = np.where(w3 > CHECK_TOL, _MARGIN_SAFETY * w3 + CHECK_TOL, 0.0)
-            self.margin3 = add3 if self.margin3 is None else self.margin3 + add3
+        at all its points, by :data:`_MARGIN_SAFETY` times its estimated excess (plus
+        :data:`CHECK_TOL`)."""
+        assert self._excess is not None
+        w = self._excess
+        self._add_margin(np.where(w > CHECK_TOL, _MARGIN_SAFETY * w + CHECK_TOL, 0.0))
+
+    def widen_by_bulge(self, y: np.ndarray) -> bool:
+        """Margins before convergence: where a row's slack dips between two solve points
+        below the smaller of its values at them (by more than :data:`CHECK_TOL`, the
+        quadratic of :meth:`check`), its bound comes in by :data:`_MARGIN_SAFETY` times
+        that dip (plus :data:`CHECK_TOL`) in that segment. Returns whether any did."""
+        v = self.values(y)
+        if v is None:
+            return False
+        k = np.flatnonzero(~self.is_solve)
+        e = np.full((k.size, self.K), -1.0)
+        with np.errstate(invalid="ignore"):
+            for lo_side in (False, True):
+                sl = (v - self.lo) if lo_side else (self.hi - v)
+                a, m, b = sl[k - 1], sl[k], sl[k + 1]
+                dip = _quad_excess(a, m, b) + np.minimum(a, b)
+                e = np.maximum(e, np.where(np.isfinite(dip), dip, -1.0))
+        w = _segment_max(self.seg[k], e, self.task.kind.size)
+        add = np.where(w > CHECK_TOL, _MARGIN_SAFETY * w + CHECK_TOL, 0.0)
+        self._add_margin(add)
+        return bool((add > 0).any())
+
+    def _add_margin(self, add: np.ndarray) -> None:
+        self.margin = add if self.margin is None else self.margin + add
 
     def refine(self, bad: np.ndarray) -> None:
-        """Add the check points of the segments ``bad`` (and their neighbours) as samples."""
+        """Add the check points of the segments ``bad`` (and their neighbours) as solve
+        points (and evaluate the rows again)."""
         grow = bad.copy()
         grow[1:] |= bad[:-1]
         grow[:-1] |= bad[1:]
         for i in np.flatnonzero(grow):
             t = self.thetas[i]
             self.thetas[i] = np.unique(np.concatenate([t, 0.5 * (t[:-1] + t[1:])]))
+        self.build()
+
+    def worst(self, y: np.ndarray) -> tuple[int, int, float, float, float] | None:
+        """The row with the smallest slack at the solve points: ``(point, row, value,
+        lo, hi)`` in the row's unit (None outside the domain)."""
+        v = self.values(y)
+        if v is None:
+            return None
+        lo, hi = self._bounds()
+        with np.errstate(invalid="ignore"):
+            ex = np.where(self.use, np.maximum(v - hi, lo - v), -np.inf)
+        p, r = np.unravel_index(int(np.argmax(ex)), ex.shape)
+        S = self.scale[r]
+        return int(p), int(r), float(v[p, r] * S), float(lo[p, r] * S), float(hi[p, r] * S)
 
 
-def _moving_average(v: np.ndarray, w: int) -> np.ndarray:
-    if w <= 1:
-        return v
-    k = np.ones(w) / w
-    pad = np.concatenate([np.full(w, v[0]), v, np.full(w, v[-1])])
-    return np.convolve(pad, k, mode="same")[w:-w]
+def _segment_max(seg: np.ndarray, e: np.ndarray, N: int) -> np.ndarray:
+    """Per segment, the largest of the rows ``e`` (n, K) whose segments ``seg`` (n,),
+    non-decreasing) name; -1 for a segment without one. Shape (N, K)."""
+    w = np.full((N, e.shape[1]), -1.0)
+    if seg.size:
+        starts = np.flatnonzero(np.r_[True, seg[1:] != seg[:-1]])
+        w[seg[starts]] = np.maximum(np.maximum.reduceat(e, starts, axis=0), -1.0)
+    return w
 
 
-def _start(task: _Task, model: Model, warm: TimeOptimalResult) -> np.ndarray:
-    """A start from the bang-bang optimum: its ``sd²`` smoothed, projected on the
-    equalities (least squares, the ends held) and, from rest, scaled down until every
-    row has a slack of :data:`_START_SLACK`."""
-    s = task.grid.s
-    N = s.size - 1
-    x_t = np.interp(s, warm.s, warm.sd**2)
-    w = max(1, int(_SMOOTH_WINDOW * N))
-    x_t = np.maximum(_moving_average(x_t, w), 0.0)
-    u_t = _moving_average(0.5 * np.gradient(x_t, s), w)
+def _points_of(thetas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every segment's solve points and their midpoints, sorted by segment and ``θ``:
+    ``(seg, th, is_solve)``, each (P,)."""
+    sizes = np.array([t.size for t in thetas])
+    if (sizes == sizes[0]).all() and all(t is thetas[0] or np.array_equal(t, thetas[0])
+                                         for t in thetas):
+        t0 = thetas[0]
+        both = np.empty(2 * t0.size - 1)
+        both[0::2] = t0
+        both[1::2] = 0.5 * (t0[:-1] + t0[1:])
+        N = len(thetas)
+        seg = np.repeat(np.arange(N, dtype=np.int64), both.size)
+        th = np.tile(both, N)
+        is_solve = np.tile(np.arange(both.size) % 2 == 0, N)
+        return seg, th, is_solve
+    segs, ths, sol = [], [], []
+    for i, t in enumerate(thetas):
+        both = np.empty(2 * t.size - 1)
+        both[0::2] = t
+        both[1::2] = 0.5 * (t[:-1] + t[1:])
+        segs.append(np.full(both.size, i, dtype=np.int64))
+        ths.append(both)
+        sol.append(np.arange(both.size) % 2 == 0)
+    return np.concatenate(segs), np.concatenate(ths), np.concatenate(sol)
+
+
+def _quad_excess(fa: np.ndarray, fm: np.ndarray, fb: np.ndarray) -> np.ndarray:
+    """``-min`` over ``t`` in [0, 1] of the quadratic through ``(0, fa)``, ``(1/2, fm)``,
+    ``(1, fb)`` (elementwise; ``inf`` slacks give ``-inf``)."""
+    A = 2.0 * fa - 4.0 * fm + 2.0 * fb
+    B = -3.0 * fa + 4.0 * fm - fb
+    lo = np.minimum(fa, fb)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(A > 0, -B / (2.0 * np.where(A > 0, A, 1.0)), -1.0)
+        inside = (t > 0.0) & (t < 1.0)
+        qmin = np.where(inside, fa + t * (B + A * t), lo)
+    return -np.minimum(np.minimum(lo, qmin), fm)
+
+
+def _smoothed(task: _Task, warm: TimeOptimalResult, width: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The bang-bang motion averaged over a moving window of ``width`` s in time, on the
+    grid: ``(x, u)`` at the grid points, each (N+1,).
+
+    ``s_w(t)`` is the mean of ``s`` over ``[t - w/2, t + w/2]`` (the motion extended at
+    its end speeds), so ``sd_w = (s(t + w/2) - s(t - w/2)) / w`` and ``sdd_w = (sd(t +
+    w/2) - sd(t - w/2)) / w`` exactly, and the path jerk ``(sdd(t + w/2) - sdd(t -
+    w/2)) / w`` is bounded by the spread of the bang-bang path accelerations over ``w``;
+    from rest it starts with a constant path jerk, as the end segments do."""
+    s_grid = task.grid.s
+    N = s_grid.size - 1
+    T, L = warm.duration, float(s_grid[-1])
+    sd0, sd1 = np.sqrt(task.x0), np.sqrt(task.x1)
+    M = 4 * N
+
+    def state(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s, sd, _ = warm.path_state(tt)
+        s = np.where(tt < 0, sd0 * tt, np.where(tt > T, L + sd1 * (tt - T), s))
+        return s, sd
+
+    tau = np.linspace(-width, T + width, M)
+    s_tau, _ = state(tau)
+    S = np.concatenate([[0.0], np.cumsum(0.5 * (s_tau[1:] + s_tau[:-1]) * np.diff(tau))])
+    t = np.linspace(-0.5 * width, T + 0.5 * width, M)
+    sa, sda = state(t - 0.5 * width)
+    sb, sdb = state(t + 0.5 * width)
+    s_w = (np.interp(t + 0.5 * width, tau, S) - np.interp(t - 0.5 * width, tau, S)) / width
+    keep = np.r_[True, np.diff(s_w) > 0]
+    s_w, sd_w, u_w = s_w[keep], ((sb - sa) / width)[keep], ((sdb - sda) / width)[keep]
+    return np.interp(s_grid, s_w, sd_w**2), np.interp(s_grid, s_w, u_w)
+
+
+def _project(task: _Task, model: Model, x_t: np.ndarray, u_t: np.ndarray) -> np.ndarray:
+    """The ``y`` nearest ``(x_t, u_t)`` (weighted least squares) on the equalities, with
+    the ends held."""
+    N = x_t.size - 1
     y_t = np.ravel(np.column_stack([x_t, u_t]))
     y0 = y_t.copy()
     y0[[0, 1, 2 * N, 2 * N + 1]] = [task.x0, 0.0, task.x1, 0.0]
@@ -664,35 +823,71 @@ def _start(task: _Task, model: Model, warm: TimeOptimalResult) -> np.ndarray:
         Hb[:, a, a] = wts[2 * np.arange(N) + a]
     Hb[:-1, 2, 2] = 0.0                      # each point's weight counted once
     Hb[:-1, 3, 3] = 0.0
-    res = np.einsum("na,na->n", model.eq, np.column_stack([y0[0:-2:2], y0[1:-2:2],
-                                                           y0[2::2], y0[3::2]]))
-    dy = kkt_solve(model, Hb, -wts * (y0 - y_t), eq_rhs=-res)
-    y = y0 + dy
-    if task.x0 == 0.0 and task.x1 == 0.0:
-        alpha = 1.0
+    return y0 + kkt_solve(model, Hb, -wts * (y0 - y_t), eq_rhs=-model.eq_residual(y0))
+
+
+def _scaled(model: Model, y: np.ndarray) -> tuple[np.ndarray, float]:
+    """``α y`` with the largest ``α <= 1`` found (a geometric search, then bisection)
+    at which every row's slack exceeds :data:`_START_SLACK`, and its duration (``inf``
+    if none)."""
+    lo = 1.0
+    if model.min_slack(y) <= _START_SLACK:
         for _ in range(60):
-            _, smin, ok, *_ = model.barrier(alpha * y, np.inf, False)
-            if ok and smin > _START_SLACK:
-                return alpha * y
-            alpha *= 0.7
-    return y
+            lo *= 0.5
+            if model.min_slack(lo * y) > _START_SLACK:
+                break
+        else:
+            return y, np.inf
+        hi = 2.0 * lo
+        for _ in range(6):
+            mid = 0.5 * (lo + hi)
+            if model.min_slack(mid * y) > _START_SLACK:
+                lo = mid
+            else:
+                hi = mid
+    ys = lo * y
+    f, _, _ = objective_kernel(ys, model.kind, model.h, False)
+    return ys, float(f)
 
 
-def _infeasible_message(task, pts, info, model, y) -> str:
+def _start(task: _Task, model: Model, warm: TimeOptimalResult) -> np.ndarray:
+    """A start from the bang-bang optimum: averaged over a window in time
+    (:func:`_smoothed`), projected on the equalities and, from rest to rest, scaled down
+    until every row has a slack of :data:`_START_SLACK`; the window (``T 2^-k``, ``T``
+    the bang-bang duration) that gives the shortest such start. With a moving end, the
+    window whose start has the largest smallest slack (a phase one follows)."""
+    T = warm.duration
+    rest = task.x0 == 0.0 and task.x1 == 0.0
+    tried: dict[int, tuple[float, np.ndarray]] = {}
+
+    def score(k: int) -> float:
+        if k not in tried:
+            y = _project(task, model, *_smoothed(task, warm, T * 2.0 ** -k))
+            if rest:
+                y, f = _scaled(model, y)
+                tried[k] = (-f, y)
+            else:
+                tried[k] = (model.min_slack(y), y)
+        return tried[k][0]
+
+    # a descent over k from the middle of 0 ... _START_WINDOWS (the score is unimodal in
+    # the cases measured: too short a window leaves the bang-bang switches, too long one
+    # slows the whole motion)
+    k = _START_WINDOWS // 2
+    step = 1 if score(k + 1) > score(k) else -1
+    while 0 <= k + step <= _START_WINDOWS and score(k + step) > score(k):
+        k += step
+    return tried[k][1]
+
+
+def _infeasible_message(task: _Task, pts: _Points, y: np.ndarray) -> str:
     """Name the row with the smallest slack where no strictly feasible motion was found."""
-    kind, h = model.kind, model.h
-    seg, th, s = info["seg"], info["th"], info["s"]
-    x, sd, v2, v3 = rows_kernel(y, kind, h, seg, th, np.zeros((seg.size, 0)), np.zeros((seg.size, 0)),
-                                np.zeros((seg.size, 0)), model.A3, model.B3, model.C3, model.D3,
-                                model.E3, model.F3) if model.seg3.size == seg.size else (None,) * 4
     text = "no motion along the path satisfies the limits with the third-order limits"
-    if v3 is not None and v3.size:
-        ex = np.maximum(v3 - model.hi3, model.lo3 - v3)
-        k, r = np.unravel_index(int(np.argmax(ex)), ex.shape)
-        S = info["S3"][r]
-        text += (f": {info['names3'][r]} needs {v3[k, r] * S:.4g} {info['units3'][r]} at "
-                 f"{where(task.path, float(s[k]))}, against its limits "
-                 f"[{model.lo3[k, r] * S:.4g}, {model.hi3[k, r] * S:.4g}]")
+    worst = pts.worst(y)
+    if worst is not None:
+        p, r, val, lo, hi = worst
+        text += (f": {pts.names[r]} needs {val:.4g} {pts.units[r]} at "
+                 f"{where(task.path, float(pts.s[p]))}, against its limits [{lo:.4g}, {hi:.4g}]")
     return text + " (found no strictly feasible start; boundary speeds too high for them?)"
 
 
@@ -728,13 +923,17 @@ def _result(task: _Task, warm: TimeOptimalResult, y: np.ndarray, stats: BarrierS
                                                                        np.full(n, np.inf))
     vmax = speed.limits(task.robot) if speed is not None else np.full(n, np.inf)
     stats_d = {
-        "method": "smooth: primal log-barrier, banded Newton (path acceleration continuous, "
-                  "linear in s per segment; constant path jerk at ends at rest)",
-        "gap_rel": float(stats.gap), "tol": float(tol),
+        "method": "smooth: primal-dual interior point (Mehrotra predictor-corrector), banded "
+                  "KKT (path acceleration continuous, linear in s per segment; constant path "
+                  "jerk at ends at rest)",
+        "gap_rel": float(stats.gap), "complementarity_rel": float(stats.comp),
+        "predictor_rel": float(stats.pred), "tol": float(tol),
         "converged": bool(stats.converged), "newton_steps": int(stats.newton),
-        "phase1_steps": int(stats.phase1), "refinements": int(refinements),
+        "phase1_steps": int(stats.phase1),
+        "line_search_evaluations": int(stats.line_search), "refinements": int(refinements),
         "check_excess_rel": excess, "samples": int(sum(t.size for t in pts.thetas)),
         "solve_time_s": elapsed, "warm_start_time_s": t_warm,
+        "times_s": dict(stats.times),
         "bang_bang_duration": float(warm.duration),
         "constraints": [type(c).__name__ for c in task.second + task.third],
     }
