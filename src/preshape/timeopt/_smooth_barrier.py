@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ._smooth_kernels import (hessian_blocks, j_vector, jt_vector, log_barrier, objective_kernel,
+from ._smooth_kernels import (hessian_blocks, jt_vector, log_barrier, objective_kernel,
                               rows_kernel, slacks_kernel)
 
 #: Band half-width of the KKT matrix.
@@ -267,54 +267,101 @@ def kkt_solve(model: Model, Hb: np.ndarray, rhs: np.ndarray,
 
 
 # ------------------------------------------------------------------ term algebra
+# Every row r has a lower and an upper term (slacks c_lo = v - lo, c_hi = hi - v; inf
+# where the bound is absent, and then λ = 0); one pass over the rows per function.
+@njit(cache=True, inline="always")
+def _log_acc(prod, logb, a):
+    """Accumulate ``-log a`` into ``(prod, logb)``: a running product (one ``log`` when it
+    leaves ``[1e-150, 1e150]``; a slack outside that range on its own)."""
+    if a < 1e-150 or a > 1e150:
+        return prod, logb - np.log(a)
+    prod *= a
+    if prod < 1e-150 or prod > 1e150:
+        return 1.0, logb - np.log(prod)
+    return prod, logb
+
+
 @njit(cache=True)
-def _weights(c_lo, c_hi, l_lo, l_hi, W):
-    """``W_r = λ_lo / c_lo + λ_hi / c_hi``; returns ``(λᵀc, m)``."""
+def _centre(v, lo, hi, l_lo, l_hi, c_lo, c_hi, i_lo, i_hi, W):
+    """Slacks and their inverses (0 where the bound is absent), the weights ``W_r =
+    λ_lo / c_lo + λ_hi / c_hi``; returns ``(λᵀc, m, -Σ log c)``."""
     gap = 0.0
+    logb = 0.0
+    prod = 1.0
     m = 0
-    for r in range(c_lo.size):
+    for r in range(v.size):
+        a = v[r] - lo[r]
+        b = hi[r] - v[r]
+        c_lo[r] = a
+        c_hi[r] = b
         wr = 0.0
-        if c_lo[r] < np.inf:
-            wr += l_lo[r] / c_lo[r]
-            gap += l_lo[r] * c_lo[r]
+        if a < np.inf:
+            ia = 1.0 / a
+            i_lo[r] = ia
+            wr += l_lo[r] * ia
+            gap += l_lo[r] * a
+            prod, logb = _log_acc(prod, logb, a)
             m += 1
-        if c_hi[r] < np.inf:
-            wr += l_hi[r] / c_hi[r]
-            gap += l_hi[r] * c_hi[r]
+        else:
+            i_lo[r] = 0.0
+        if b < np.inf:
+            ib = 1.0 / b
+            i_hi[r] = ib
+            wr += l_hi[r] * ib
+            gap += l_hi[r] * b
+            prod, logb = _log_acc(prod, logb, b)
             m += 1
+        else:
+            i_hi[r] = 0.0
         W[r] = wr
-    return gap, m
+    return gap, m, logb - np.log(prod)
 
 
 @njit(cache=True)
-def _max_step(c, dc, tau):
-    """Largest ``α <= 1`` with ``c + α dc >= (1 - tau) c`` over the finite ``c``."""
-    a = 1.0
-    for r in range(c.size):
-        if c[r] < np.inf and dc[r] < 0.0:
-            t = -tau * c[r] / dc[r]
-            if t < a:
-                a = t
-    return a
+def _jdot(rseg, g, dy, r):
+    base = 2 * rseg[r]
+    return g[r, 0] * dy[base] + g[r, 1] * dy[base + 1] + g[r, 2] * dy[base + 2] + g[r, 3] * dy[base + 3]
 
 
 @njit(cache=True)
-def _dual_steps(c_lo, c_hi, l_lo, l_hi, dv, rho_lo, rho_hi, dl_lo, dl_hi):
-    """``dλ = rho - λ - (λ / c) dc`` with ``dc = dv`` (lower) and ``-dv`` (upper)."""
+def _direction(rseg, g, dy, c_lo, c_hi, i_lo, i_hi, l_lo, l_hi, rho_lo, rho_hi, dv, dl_lo, dl_hi,
+               tau):
+    """``dv = J dy``, ``dλ = rho - λ - (λ / c) dc`` (``dc = dv`` lower, ``-dv`` upper;
+    ``rho`` zeros for the predictor); returns ``(Σ dc / c, primal step, dual step)``, the
+    steps the largest ``<= 1`` that keep ``1 - tau`` of every slack (linearized) and
+    multiplier."""
+    slope = 0.0
+    ap = 1.0
+    ad = 1.0
     for r in range(c_lo.size):
+        d = _jdot(rseg, g, dy, r)
+        dv[r] = d
         if c_lo[r] < np.inf:
-            dl_lo[r] = rho_lo[r] - l_lo[r] - l_lo[r] / c_lo[r] * dv[r]
+            q = rho_lo[r] - l_lo[r] - l_lo[r] * i_lo[r] * d
+            dl_lo[r] = q
+            slope += d * i_lo[r]
+            if d < 0.0 and -tau * c_lo[r] > ap * d:
+                ap = -tau * c_lo[r] / d
+            if q < 0.0 and -tau * l_lo[r] > ad * q:
+                ad = -tau * l_lo[r] / q
         else:
             dl_lo[r] = 0.0
         if c_hi[r] < np.inf:
-            dl_hi[r] = rho_hi[r] - l_hi[r] + l_hi[r] / c_hi[r] * dv[r]
+            q = rho_hi[r] - l_hi[r] + l_hi[r] * i_hi[r] * d
+            dl_hi[r] = q
+            slope -= d * i_hi[r]
+            if d > 0.0 and tau * c_hi[r] < ap * d:
+                ap = tau * c_hi[r] / d
+            if q < 0.0 and -tau * l_hi[r] > ad * q:
+                ad = -tau * l_hi[r] / q
         else:
             dl_hi[r] = 0.0
+    return slope, ap, ad
 
 
 @njit(cache=True)
 def _affine_mu(c_lo, c_hi, l_lo, l_hi, dv, dl_lo, dl_hi, ap, ad):
-    """``μ`` after the affine step ``(ap, ad)`` (complementarity over the terms, summed)."""
+    """``Σ (c + ap dc)(λ + ad dλ)`` over the terms (complementarity after the affine step)."""
     s = 0.0
     for r in range(c_lo.size):
         if c_lo[r] < np.inf:
@@ -325,7 +372,7 @@ def _affine_mu(c_lo, c_hi, l_lo, l_hi, dv, dl_lo, dl_hi, ap, ad):
 
 
 @njit(cache=True)
-def _corrector_rho(c_lo, c_hi, dv, dl_lo, dl_hi, smu, corr, rho_lo, rho_hi, rho):
+def _corrector_rho(c_lo, c_hi, i_lo, i_hi, dv, dl_lo, dl_hi, smu, corr, rho_lo, rho_hi, rho):
     """Targets ``rho = (σμ - dc_aff dλ_aff) / c`` per term (the second-order term only if
     ``corr``); ``rho`` (per row) ``= rho_lo - rho_hi`` (the upper term's slack falls as
     the row rises)."""
@@ -333,31 +380,42 @@ def _corrector_rho(c_lo, c_hi, dv, dl_lo, dl_hi, smu, corr, rho_lo, rho_hi, rho)
         a = 0.0
         b = 0.0
         if c_lo[r] < np.inf:
-            a = (smu - (dv[r] * dl_lo[r] if corr else 0.0)) / c_lo[r]
+            a = (smu - (dv[r] * dl_lo[r] if corr else 0.0)) * i_lo[r]
         if c_hi[r] < np.inf:
-            b = (smu + (dv[r] * dl_hi[r] if corr else 0.0)) / c_hi[r]
+            b = (smu + (dv[r] * dl_hi[r] if corr else 0.0)) * i_hi[r]
         rho_lo[r] = a
         rho_hi[r] = b
         rho[r] = a - b
 
 
 @njit(cache=True)
-def _ratio_ok(c_lo, c_hi, n_lo, n_hi, tau):
-    """Every new slack at least ``1 - tau`` of the old one."""
+def _trial(v, lo, hi, c_lo, c_hi, tau, n_lo, n_hi):
+    """Slacks of a trial point; returns ``(every new slack at least 1 - tau of the old
+    one, -Σ log c_new)``."""
     f = 1.0 - tau
-    for r in range(c_lo.size):
-        if c_lo[r] < np.inf and not n_lo[r] >= f * c_lo[r]:
-            return False
-        if c_hi[r] < np.inf and not n_hi[r] >= f * c_hi[r]:
-            return False
-    return True
+    logb = 0.0
+    prod = 1.0
+    for r in range(v.size):
+        a = v[r] - lo[r]
+        b = hi[r] - v[r]
+        n_lo[r] = a
+        n_hi[r] = b
+        if c_lo[r] < np.inf:
+            if not a >= f * c_lo[r]:
+                return False, np.inf
+            prod, logb = _log_acc(prod, logb, a)
+        if c_hi[r] < np.inf:
+            if not b >= f * c_hi[r]:
+                return False, np.inf
+            prod, logb = _log_acc(prod, logb, b)
+    return True, logb - np.log(prod)
 
 
 @njit(cache=True)
 def _curved_step(c_lo, c_hi, n_lo, n_hi, dv, step, tau):
     """A shorter step after the trial ``step`` left a slack below ``1 - tau`` of its old
     value: each such slack's path ``c0 + a dc + a² e`` (``dc`` the linear prediction,
-    ``e`` fitted to the trial) held at ``(1 - tau) c0``, at most half the trial step."""
+    ``e`` fitted to the trial) held at ``(1 - tau) c0``, at most 0.99 of the trial."""
     a_new = step
     f = 1.0 - tau
     for r in range(c_lo.size):
@@ -370,18 +428,17 @@ def _curved_step(c_lo, c_hi, n_lo, n_hi, dv, step, tau):
             e = (cn - c0 - step * dc) / (step * step)
             # smallest positive root of e a² + dc a + tau c0 = 0 (q(0) > 0, q(step) < 0)
             A, B, C = e, dc, tau * c0
+            a = step
             if A == 0.0:
-                a = -C / B if B < 0.0 else step
+                if B < 0.0:
+                    a = -C / B
             else:
                 disc = B * B - 4.0 * A * C
-                if disc < 0.0:
-                    a = step
-                else:
+                if disc >= 0.0:
                     sq = np.sqrt(disc)
                     q = -0.5 * (B - sq) if B < 0.0 else -0.5 * (B + sq)
                     r1 = q / A
                     r2 = C / q if q != 0.0 else np.inf
-                    a = step
                     if 0.0 < r1 < a:
                         a = r1
                     if 0.0 < r2 < a:
@@ -393,29 +450,19 @@ def _curved_step(c_lo, c_hi, n_lo, n_hi, dv, step, tau):
 
 
 @njit(cache=True)
-def _safeguard(c_lo, c_hi, l_lo, l_hi, mu, kappa):
-    """Keep ``λ c / μ`` within ``[1/κ, κ]``; zero multipliers on absent bounds."""
+def _update(c_lo, c_hi, l_lo, l_hi, dl_lo, dl_hi, ad, mu, kappa):
+    """``λ += ad dλ``, then kept within ``[μ / (κ c), κ μ / c]`` (zero on absent bounds)."""
     for r in range(c_lo.size):
         if c_lo[r] < np.inf:
-            l_lo[r] = min(max(l_lo[r], mu / (kappa * c_lo[r])), kappa * mu / c_lo[r])
+            q = l_lo[r] + ad * dl_lo[r]
+            l_lo[r] = min(max(q, mu / (kappa * c_lo[r])), kappa * mu / c_lo[r])
         else:
             l_lo[r] = 0.0
         if c_hi[r] < np.inf:
-            l_hi[r] = min(max(l_hi[r], mu / (kappa * c_hi[r])), kappa * mu / c_hi[r])
+            q = l_hi[r] + ad * dl_hi[r]
+            l_hi[r] = min(max(q, mu / (kappa * c_hi[r])), kappa * mu / c_hi[r])
         else:
             l_hi[r] = 0.0
-
-
-@njit(cache=True)
-def _barrier_slope(c_lo, c_hi, dv):
-    """``Σ dc / c`` over the terms (the directional derivative of ``Σ log c``)."""
-    s = 0.0
-    for r in range(c_lo.size):
-        if c_lo[r] < np.inf:
-            s += dv[r] / c_lo[r]
-        if c_hi[r] < np.inf:
-            s -= dv[r] / c_hi[r]
-    return s
 
 
 # ------------------------------------------------------------------ the methods
@@ -528,90 +575,80 @@ def interior_point(model: Model, y: np.ndarray, tol: float, stats: BarrierStats,
     m = max(model.n_terms, 1)
     f, _, _ = objective_kernel(y, model.kind, model.h, False)
     mu = mu0 if mu0 is not None else f / m
+    zero = np.zeros(R)
     if lam is None:
-        l_lo = np.where(np.isfinite(c_lo), mu / c_lo, 0.0)
-        l_hi = np.where(np.isfinite(c_hi), mu / c_hi, 0.0)
+        l_lo, l_hi = np.zeros(R), np.zeros(R)
+        _update(c_lo, c_hi, l_lo, l_hi, zero, zero, 0.0, mu, 1.0)     # λ = μ / c
     else:
         l_lo, l_hi = lam[0].copy(), lam[1].copy()
-    _safeguard(c_lo, c_hi, l_lo, l_hi, mu, 1e2 if lam is not None else _KAPPA)
+        _update(c_lo, c_hi, l_lo, l_hi, zero, zero, 0.0, mu, 1e2)
     W, dv, dva = np.empty(R), np.empty(R), np.empty(R)
-    dl_lo, dl_hi = np.empty(R), np.empty(R)
+    dl_lo, dl_hi, da_lo, da_hi = np.empty(R), np.empty(R), np.empty(R), np.empty(R)
     rho_lo, rho_hi, rho = np.empty(R), np.empty(R), np.empty(R)
-    zero = np.zeros(R)
+    n_lo, n_hi, i_lo, i_hi = np.empty(R), np.empty(R), np.empty(R), np.empty(R)
     mu_floor = 0.01 * tol * f / m
     for _ in range(max_iter):
-        ok, v, g = model.values(y, True)
-        slacks_kernel(v, model.lo, model.hi, c_lo, c_hi)
-        f, gf, Hf = objective_kernel(y, model.kind, model.h, True)
-        gap, m = _weights(c_lo, c_hi, l_lo, l_hi, W)
-        mu = gap / max(m, 1)
-        Hb = Hf
+        _, v, g = model.values(y, True)
+        gap, m, logb = _centre(v, model.lo, model.hi, l_lo, l_hi, c_lo, c_hi, i_lo, i_hi, W)
+        m = max(m, 1)
+        mu = gap / m
+        f, gf, Hb = objective_kernel(y, model.kind, model.h, True)
         hessian_blocks(model.rseg, g, W, Hb)
         kkt = KKT(model, Hb)
         res = -model.eq_residual(y)
         stats.newton += 1
-        # predictor
+        # predictor (affine scaling)
         dya = kkt.solve(-gf, res)
-        j_vector(model.rseg, g, dya, dva)
-        _dual_steps(c_lo, c_hi, l_lo, l_hi, dva, zero, zero, dl_lo, dl_hi)
-        ap = min(_max_step(c_lo, dva, 1.0), _max_step(c_hi, -dva, 1.0))
-        ad = min(_max_step(l_lo, dl_lo, 1.0), _max_step(l_hi, dl_hi, 1.0))
-        pred = max(-ap * float(gf @ dya), 0.0)
-        stats.comp, stats.pred, stats.mu = gap / f, pred / f, mu
+        _, ap, ad = _direction(model.rseg, g, dya, c_lo, c_hi, i_lo, i_hi, l_lo, l_hi, zero, zero,
+                               dva, da_lo, da_hi, 1.0)
+        stats.comp, stats.pred, stats.mu = gap / f, max(-ap * float(gf @ dya), 0.0) / f, mu
         stats.gap = max(stats.comp, stats.pred)
         if stats.gap <= tol and np.max(np.abs(res)) <= 1e-12 * max(1.0, np.max(np.abs(y))):
             stats.converged = True
             break
-        mu_aff = _affine_mu(c_lo, c_hi, l_lo, l_hi, dva, dl_lo, dl_hi, ap, ad) / max(m, 1)
+        mu_aff = _affine_mu(c_lo, c_hi, l_lo, l_hi, dva, da_lo, da_hi, ap, ad) / m
         sigma = min((mu_aff / mu) ** 3, 1.0) if mu > 0 else 0.0
         smu = max(sigma * mu, mu_floor)
-        # corrector
-        _corrector_rho(c_lo, c_hi, dva, dl_lo, dl_hi, smu, True, rho_lo, rho_hi, rho)
-        rhs = -gf
-        jt_vector(model.rseg, g, rho, rhs)
-        dy = kkt.solve(rhs, res)
-        j_vector(model.rseg, g, dy, dv)
-        merit0 = f + smu * log_barrier(c_lo, c_hi, 0.0)
-        slope = float(gf @ dy) - smu * _barrier_slope(c_lo, c_hi, dv)
-        if slope >= 0.0:                 # not a descent direction of the merit: centre
-            _corrector_rho(c_lo, c_hi, dva, dl_lo, dl_hi, smu, False, rho_lo, rho_hi, rho)
+        tau = max(_TAU, 1.0 - stats.comp)
+        merit0 = f + smu * logb
+        # corrector; the plain centring direction if it is not a descent direction
+        for corr in (True, False):
+            _corrector_rho(c_lo, c_hi, i_lo, i_hi, dva, da_lo, da_hi, smu, corr, rho_lo, rho_hi, rho)
             rhs = -gf
             jt_vector(model.rseg, g, rho, rhs)
             dy = kkt.solve(rhs, res)
-            j_vector(model.rseg, g, dy, dv)
-            slope = float(gf @ dy) - smu * _barrier_slope(c_lo, c_hi, dv)
-        _dual_steps(c_lo, c_hi, l_lo, l_hi, dv, rho_lo, rho_hi, dl_lo, dl_hi)
-        tau = max(_TAU, 1.0 - stats.comp)
-        step = min(_max_step(c_lo, dv, tau), _max_step(c_hi, -dv, tau))
-        ad = min(_max_step(l_lo, dl_lo, tau), _max_step(l_hi, dl_hi, tau))
-        c0_lo, c0_hi = c_lo.copy(), c_hi.copy()
+            bslope, step, ad = _direction(model.rseg, g, dy, c_lo, c_hi, i_lo, i_hi, l_lo, l_hi,
+                                          rho_lo, rho_hi, dv, dl_lo, dl_hi, tau)
+            slope = float(gf @ dy) - smu * bslope
+            if slope < 0.0:
+                break
         why = []
         for _ls in range(_MAX_LS):
             yn = y + step * dy
             stats.line_search += 1
-            okn, n_lo, n_hi = model.slacks(yn)
+            okn, vn, _ = model.values(yn)
             if not okn:
                 why.append("d")
-            elif not _ratio_ok(c0_lo, c0_hi, n_lo, n_hi, tau):
-                why.append("r")
-                step = _curved_step(c0_lo, c0_hi, n_lo, n_hi, dv, step, tau)
+                step *= 0.5
                 continue
-            if okn and _ratio_ok(c0_lo, c0_hi, n_lo, n_hi, tau):
-                fn, _, _ = objective_kernel(yn, model.kind, model.h, False)
-                if np.isfinite(fn):
-                    mn = fn + smu * log_barrier(n_lo, n_hi, 0.0)
-                    if mn <= merit0 + _ARMIJO * step * min(slope, 0.0):
-                        break
-                    why.append("m")
+            ratio_ok, logn = _trial(vn, model.lo, model.hi, c_lo, c_hi, tau, n_lo, n_hi)
+            if not ratio_ok:
+                why.append("r")
+                slacks_kernel(vn, model.lo, model.hi, n_lo, n_hi)
+                step = _curved_step(c_lo, c_hi, n_lo, n_hi, dv, step, tau)
+                continue
+            fn, _, _ = objective_kernel(yn, model.kind, model.h, False)
+            if np.isfinite(fn) and fn + smu * logn <= merit0 + _ARMIJO * step * min(slope, 0.0):
+                break
+            why.append("m")
             step *= 0.5
         else:
             break
         if stats.trace is not None:
             stats.trace.append((f, mu, sigma, step, ad, stats.comp, stats.pred, "".join(why)))
         y = yn
-        c_lo, c_hi = n_lo, n_hi
-        l_lo += ad * dl_lo
-        l_hi += ad * dl_hi
-        _safeguard(c_lo, c_hi, l_lo, l_hi, smu, _KAPPA)
+        c_lo, n_lo = n_lo, c_lo
+        c_hi, n_hi = n_hi, c_hi
+        _update(c_lo, c_hi, l_lo, l_hi, dl_lo, dl_hi, ad, smu, _KAPPA)
     stats.times["interior point"] = stats.times.get("interior point", 0.0) + time.perf_counter() - t_enter
     return y, (l_lo, l_hi)

@@ -324,7 +324,7 @@ def solve_smooth(robot: Robot, path: JointPath, *, n_grid: int = 1000,
             break
         refinements += 1
         if refinements <= _MARGIN_ROUNDS:
-            pts.widen()
+            pts.widen(y)
         else:
             pts.refine(bad)
             lam = None
@@ -669,22 +669,34 @@ class _Points:
         self.last_excess = max(float(np.max(w, initial=-1.0)), 0.0)
         return (w > CHECK_TOL).any(axis=1)
 
-    def widen(self) -> None:
+    def widen(self, y: np.ndarray) -> None:
         """Margins from the last check: in a flagged segment each row's bound comes in,
         at all its points, by :data:`_MARGIN_SAFETY` times its estimated excess (plus
-        :data:`CHECK_TOL`)."""
+        :data:`CHECK_TOL`), and every row's margin is at least the one of its dips at
+        ``y`` (:meth:`widen_by_bulge`: a row that dips between its samples where it is not
+        yet active may become active there when the motion changes)."""
         assert self._excess is not None
         w = self._excess
-        self._add_margin(np.where(w > CHECK_TOL, _MARGIN_SAFETY * w + CHECK_TOL, 0.0))
+        self.margin = self._dip_margin(y, self.margin)
+        self.margin = self.margin + np.where(w > CHECK_TOL, _MARGIN_SAFETY * w + CHECK_TOL, 0.0)
 
     def widen_by_bulge(self, y: np.ndarray) -> bool:
         """Margins before convergence: where a row's slack dips between two solve points
         below the smaller of its values at them (by more than :data:`CHECK_TOL`, the
-        quadratic of :meth:`check`), its bound comes in by :data:`_MARGIN_SAFETY` times
-        that dip (plus :data:`CHECK_TOL`) in that segment. Returns whether any did."""
+        quadratic of :meth:`check`), its margin in that segment is at least
+        :data:`_MARGIN_SAFETY` times that dip (plus :data:`CHECK_TOL`). Returns whether
+        a margin changed."""
+        old = self.margin
+        self.margin = self._dip_margin(y, old)
+        return old is None and bool((self.margin > 0).any()) or (
+            old is not None and bool((self.margin > old).any()))
+
+    def _dip_margin(self, y: np.ndarray, margin: np.ndarray | None) -> np.ndarray:
+        N = self.task.kind.size
+        base = np.zeros((N, self.K)) if margin is None else margin
         v = self.values(y)
         if v is None:
-            return False
+            return base
         k = np.flatnonzero(~self.is_solve)
         e = np.full((k.size, self.K), -1.0)
         with np.errstate(invalid="ignore"):
@@ -693,13 +705,8 @@ class _Points:
                 a, m, b = sl[k - 1], sl[k], sl[k + 1]
                 dip = _quad_excess(a, m, b) + np.minimum(a, b)
                 e = np.maximum(e, np.where(np.isfinite(dip), dip, -1.0))
-        w = _segment_max(self.seg[k], e, self.task.kind.size)
-        add = np.where(w > CHECK_TOL, _MARGIN_SAFETY * w + CHECK_TOL, 0.0)
-        self._add_margin(add)
-        return bool((add > 0).any())
-
-    def _add_margin(self, add: np.ndarray) -> None:
-        self.margin = add if self.margin is None else self.margin + add
+        w = _segment_max(self.seg[k], e, N)
+        return np.maximum(base, np.where(w > CHECK_TOL, _MARGIN_SAFETY * w + CHECK_TOL, 0.0))
 
     def refine(self, bad: np.ndarray) -> None:
         """Add the check points of the segments ``bad`` (and their neighbours) as solve
