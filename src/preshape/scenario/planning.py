@@ -4,7 +4,10 @@
 ``torque_fraction`` and ``velocity_fraction`` of them (defaults
 :data:`~preshape.timeopt.constraints.DEFAULT_HEADROOM`, sized in ``docs/scenario.md``), or
 absolute planning limits ``tau_max``/``tau_min``/``qd_max`` that must lie within the
-hardware's, plus optional ``qdd_max`` (rad/s²) and ``tool_speed`` (m/s).
+hardware's, plus optional ``qdd_max`` (rad/s²) and ``tool_speed`` (m/s), and the
+third-order limits ``torque_rate`` (N·m/s) and ``jerk`` (rad/s³), per joint or one number
+(:mod:`preshape.timeopt.third_order`; with either, :func:`preshape.timeopt.solve` plans
+with the smooth solver, ``docs/smooth.md``).
 """
 
 from __future__ import annotations
@@ -14,14 +17,15 @@ import numpy as np
 from ..robots.base import Robot
 from ..timeopt.constraints import (DEFAULT_HEADROOM, Constraint, JointAccelerationLimit,
                                    JointTorqueLimit, JointVelocityLimit, ToolSpeedLimit)
+from ..timeopt.third_order import JointJerkLimit, JointTorqueRateLimit, ThirdOrderConstraint
 from .fields import Fields
 
 #: The ``[plan]`` keys read here.
 LIMIT_KEYS = ("torque_fraction", "velocity_fraction", "tau_max", "tau_min", "qd_max", "qdd_max",
-              "tool_speed")
+              "tool_speed", "torque_rate", "jerk")
 
 
-def plan_constraints(plan: Fields, robot: Robot) -> list[Constraint]:
+def plan_constraints(plan: Fields, robot: Robot) -> list[Constraint | ThirdOrderConstraint]:
     """The constraints of ``[plan]`` for ``robot`` (validated; errors name the field).
 
     Parameters
@@ -33,14 +37,16 @@ def plan_constraints(plan: Fields, robot: Robot) -> list[Constraint]:
 
     Returns
     -------
-    list of Constraint
+    list of Constraint or ThirdOrderConstraint
         A :class:`~preshape.timeopt.constraints.JointTorqueLimit`, a
         :class:`~preshape.timeopt.constraints.JointVelocityLimit` where the robot has a
-        finite speed limit, and the optional acceleration and tool-speed limits.
+        finite speed limit, the optional acceleration and tool-speed limits, and the
+        optional :class:`~preshape.timeopt.third_order.JointTorqueRateLimit` and
+        :class:`~preshape.timeopt.third_order.JointJerkLimit`.
     """
     n = robot.n_joints
     hw = robot.limits
-    cons: list[Constraint] = []
+    cons: list[Constraint | ThirdOrderConstraint] = []
     tau_max = plan.vec("tau_max", n, positive=True)
     tau_min = plan.vec("tau_min", n)
     if (tau_max is not None or tau_min is not None) and plan.has("torque_fraction"):
@@ -82,6 +88,12 @@ def plan_constraints(plan: Fields, robot: Robot) -> list[Constraint]:
         cons.append(JointAccelerationLimit(qdd_max))
     if plan.has("tool_speed"):
         cons.append(ToolSpeedLimit(plan.num("tool_speed", positive=True)))
+    torque_rate = plan.vec("torque_rate", n, positive=True)
+    if torque_rate is not None:
+        cons.append(JointTorqueRateLimit(torque_rate))
+    jerk = plan.vec("jerk", n, positive=True)
+    if jerk is not None:
+        cons.append(JointJerkLimit(jerk))
     return cons
 
 
