@@ -1,7 +1,9 @@
 """Check a demo output directory: files present, results.json keys, report tables, and the
 targets of the demo issue (OPT/FRIC at most 5 % of NO PS mean tracking and 8 % of mean
 geometric error, the paper's ordering of the DDA cases, AdeptOne learned PD at most 5 % of
-NO PS max tracking)."""
+NO PS max tracking); and the smooth (torque-rate-limited) plans' rows: present, every limit
+held at 10 kHz to 1e-6, the DDA's plan at most 3 % longer than bang-bang (issue 13) and its
+OPT/FRIC at most 5 % of that plan's NO PS mean tracking."""
 
 import json
 import sys
@@ -10,13 +12,17 @@ from pathlib import Path
 CASES = ["dda_no_ps", "dda_ps", "dda_opt", "dda_ps_fric", "dda_opt_fric", "adept_no_ps", "adept_opt"]
 ORDER = ["dda_no_ps", "dda_ps", "dda_opt", "dda_ps_fric", "dda_opt_fric"]
 KEYS = ["mean_tracking_mm", "max_tracking_mm", "mean_geometric_mm", "max_geometric_mm", "trials"]
+SMOOTH_CASES = ["dda_smooth_no_ps", "dda_smooth_opt_fric", "adept_smooth_no_ps", "adept_smooth_opt",
+                "adept_stiff_smooth_no_ps", "adept_stiff_smooth_opt"]
+SMOOTH_KEYS = ["torque_rate_nm_s", "duration_s", "bang_bang_duration_s", "duration_ratio",
+               "rate_violation_10khz", "limit_violation_10khz"]
 
 
 def main(out: str) -> int:
     d = Path(out)
     problems = []
     res = json.loads((d / "results.json").read_text())
-    for c in CASES:
+    for c in CASES + SMOOTH_CASES:
         if c not in res.get("cases", {}):
             problems.append(f"results.json: missing case {c}")
             continue
@@ -24,10 +30,15 @@ def main(out: str) -> int:
             v = res["cases"][c].get(k)
             if not isinstance(v, (int, float)):
                 problems.append(f"results.json: cases.{c}.{k} missing or not a number: {v!r}")
+    for robot in ("dda", "adept"):
+        for k in SMOOTH_KEYS:
+            if k not in res.get("smooth", {}).get(robot, {}):
+                problems.append(f"results.json: smooth.{robot}.{k} missing")
     if not problems:
         problems += targets(res["cases"])
+        problems += smooth_targets(res["cases"], res["smooth"])
     report = (d / "report.md").read_text()
-    for word in ("NO PS", "OPT/FRIC", "AdeptOne", "paper"):
+    for word in ("NO PS", "OPT/FRIC", "AdeptOne", "paper", "Smooth plans"):
         if word not in report:
             problems.append(f"report.md: no {word!r}")
     pngs = sorted(p.name for p in d.glob("*.png"))
@@ -35,7 +46,8 @@ def main(out: str) -> int:
         problems.append(f"expected at least 5 figures, got {pngs}")
     for p in problems:
         print("check_demo:", p)
-    print(f"check_demo: {len(CASES)} cases, {len(pngs)} figures, {len(problems)} problems")
+    print(f"check_demo: {len(CASES) + len(SMOOTH_CASES)} cases, {len(pngs)} figures, "
+          f"{len(problems)} problems")
     return 1 if problems else 0
 
 
@@ -59,6 +71,30 @@ def targets(cases: dict) -> list[str]:
               f"{' '.join(f'{x:.4g}' for x in v)} {'holds' if ok else 'FAILS'}")
         if not ok:
             out.append(f"target missed: ordering by {key}")
+    return out
+
+
+def smooth_targets(cases: dict, smooth: dict) -> list[str]:
+    """The smooth plans' checks; prints each figure, returns the misses."""
+    out = []
+    for robot in ("dda", "adept"):
+        sm = smooth[robot]
+        worst = max(sm["rate_violation_10khz"], sm["limit_violation_10khz"])
+        print(f"check_demo: smooth {robot} plan x{sm['duration_ratio']:.4f} of bang-bang, largest "
+              f"violation at 10 kHz {worst:.2g} (target <= 1e-6)")
+        if not worst <= 1e-6:
+            out.append(f"target missed: smooth {robot} plan violates a limit by {worst:.3g}")
+        if not sm["duration_ratio"] >= 1.0:
+            out.append(f"smooth {robot} plan shorter than bang-bang: x{sm['duration_ratio']:.6f}")
+    r = smooth["dda"]["duration_ratio"]
+    print(f"check_demo: smooth dda duration x{r:.4f} of bang-bang (target <= 1.03)")
+    if not r <= 1.03:
+        out.append(f"target missed: smooth dda plan x{r:.4f} of bang-bang")
+    q = cases["dda_smooth_opt_fric"]["mean_tracking_mm"] / cases["dda_smooth_no_ps"]["mean_tracking_mm"]
+    print(f"check_demo: dda_smooth_opt_fric/dda_smooth_no_ps mean_tracking_mm = {100 * q:.2f} % "
+          "(target <= 5 %)")
+    if not q <= 0.05:
+        out.append(f"target missed: dda_smooth_opt_fric mean_tracking_mm is {100 * q:.2f} % of NO PS")
     return out
 
 

@@ -158,6 +158,43 @@ def fig_torques(desired: Trajectory, run: Trajectory, title: str, limit: float |
     return fig
 
 
+def fig_plan_torques(plans: dict, title: str, limit: float | None = None) -> Figure:
+    """Nominal torques of several plans per joint against time.
+
+    Parameters
+    ----------
+    plans : dict of str to Trajectory
+        Desired trajectories by legend label; each ``tau``, shape (n_samples, n_joints),
+        N·m.
+    title : str
+        Figure title.
+    limit : float, optional
+        Symmetric torque limit drawn as dotted lines, N·m.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    first = next(iter(plans.values()))
+    fig = figure(figsize=(9, 3.6))
+    for j in range(first.n_joints):
+        ax = fig.add_subplot(1, first.n_joints, j + 1)
+        for label, tr in plans.items():
+            if tr.tau is None:
+                raise InputError(f"plans[{label!r}]: fig_plan_torques needs the nominal torques tau")
+            ax.plot(tr.t, tr.tau[:, j], lw=1.2, label=label)
+        if limit is not None:
+            for v in (-limit, limit):
+                ax.axhline(v, color="r", ls=":", lw=0.8)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("torque [N·m]")
+        ax.set_title(f"Torque {j + 1}")
+        if j == 0:
+            ax.legend(fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+
 def fig_summary(cases: dict, paper: dict) -> Figure:
     """Maximum and mean geometric error (mm) per DDA case, beside the paper's (Fig. 10).
 

@@ -9,7 +9,8 @@ import numpy as np
 from ..learning.studies import plot_cost_map
 from ..plotting import save_figure
 from ..trajectory import atomic_write_text
-from .figures import DDA_CASES, LABELS, fig_path, fig_speed, fig_summary, fig_torques
+from .figures import (DDA_CASES, LABELS, fig_path, fig_plan_torques, fig_speed, fig_summary,
+                      fig_torques)
 
 
 FIGURES = {
@@ -21,6 +22,8 @@ FIGURES = {
     "fig09_torques_opt_fric.png": "nominal and actual torques, learned gains with friction model (Fig. 9)",
     "fig10_summary.png": "geometric error per case, beside the paper's (Fig. 10)",
     "fig11_adept_speed.png": "AdeptOne: nominal and actual tip speed (Fig. 11)",
+    "fig12_smooth_torques.png": "DDA: nominal torques of the bang-bang and the torque-rate-limited "
+                                "plan (beyond the paper)",
 }
 
 
@@ -59,7 +62,7 @@ def report_md(results: dict) -> str:
     """
     lines = []
     for section in (_dda_errors, _dda_notes_and_gains, _dda_beyond, _adept_errors,
-                    _adept_gains_and_figures):
+                    _adept_gains, _smooth_plans, _figures):
         lines += section(results)
     return "\n".join(lines) + "\n"
 
@@ -248,8 +251,8 @@ def _adept_errors(results: dict) -> list[str]:
     return lines
 
 
-def _adept_gains_and_figures(results: dict) -> list[str]:
-    """The AdeptOne's learned gains beside Table 3; saturation; figures."""
+def _adept_gains(results: dict) -> list[str]:
+    """The AdeptOne's learned gains beside Table 3; saturation."""
     cases = results["cases"]
     ao, so = cases["adept_opt"], cases["adept_stiff_opt"]
     lines: list[str] = []
@@ -274,9 +277,79 @@ def _adept_gains_and_figures(results: dict) -> list[str]:
         "",
         _saturation_line(cases),
         "",
-        "## Figures",
+    ]
+    return lines
+
+
+def _smooth_plans(results: dict) -> list[str]:
+    """The DDA's OPT/FRIC and the AdeptOne's two models on the torque-rate-limited plans,
+    beside the same cases on the bang-bang plans."""
+    cases, sm = results["cases"], results["smooth"]
+    d, a = sm["dda"], sm["adept"]
+    lines = [
+        "## Smooth plans: a torque-rate limit from the current loop (beyond the paper)",
+        "",
+        "The time-optimal torques above are bang-bang; no drive steps its torque. The same "
+        "experiments on the time-optimal motion under a joint torque-rate limit as well "
+        "(`torque_rate=`, docs/smooth.md), the rate chosen from the drive's current loop: a "
+        "first-order loop of time constant T_c lags a torque ramp of rate R by R T_c, and R is "
+        "the rate at which that lag is a tenth of the planning torque, R = 0.1 τ_plan / T_c. "
+        f"The DDA's loop is the simulated 0.5 ms lag: R = {d['torque_rate_nm_s'][0]:.0f} N·m/s; "
+        "the AdeptOne's drive is unknown and taken to be the same loop: R = "
+        f"{' / '.join(f'{v:.0f}' for v in a['torque_rate_nm_s'])} N·m/s. The paper's rows above "
+        "stay on the bang-bang plans; the smooth plans hold every limit at 10 kHz (largest "
+        f"violation {max(d['limit_violation_10khz'], d['rate_violation_10khz']):.1g} DDA, "
+        f"{max(a['limit_violation_10khz'], a['rate_violation_10khz']):.1g} AdeptOne).",
+        "",
+        "| robot | plan | duration [s] | × bang-bang | case | tracking max [mm] | tracking mean [mm] "
+        "| geometric max [mm] | geometric mean [mm] | % of the plan's NO PS | trials |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    rows = (("DDA", "mean tracking", "mean_tracking_mm",
+             (("bang-bang", d["bang_bang_duration_s"], 1.0, "dda_no_ps", "dda_opt_fric"),
+              ("torque rate", d["duration_s"], d["duration_ratio"], "dda_smooth_no_ps",
+               "dda_smooth_opt_fric"))),
+            ("AdeptOne", "max tracking", "max_tracking_mm",
+             (("bang-bang", a["bang_bang_duration_s"], 1.0, "adept_no_ps", "adept_opt"),
+              ("torque rate", a["duration_s"], a["duration_ratio"], "adept_smooth_no_ps",
+               "adept_smooth_opt"),
+              ("bang-bang", a["bang_bang_duration_s"], 1.0, "adept_stiff_no_ps", "adept_stiff_opt"),
+              ("torque rate", a["duration_s"], a["duration_ratio"], "adept_stiff_smooth_no_ps",
+               "adept_stiff_smooth_opt"))))
+    for robot, what, key, plans in rows:
+        for plan, dur, ratio, c0, c1 in plans:
+            for c in (c0, c1):
+                m = cases[c]
+                label = LABELS[c.replace("_smooth", "")]
+                lines.append(
+                    f"| {robot} | {plan} | {dur:.4f} | {ratio:.4f} | {label} | "
+                    f"{_fmt(m['max_tracking_mm'])} | {_fmt(m['mean_tracking_mm'])} | "
+                    f"{_fmt(m['max_geometric_mm'])} | {_fmt(m['mean_geometric_mm'])} | "
+                    f"{_pct(m[key], cases[c0][key])} ({what}) | {m['trials']} |")
+    dn, do = cases["dda_smooth_no_ps"], cases["dda_smooth_opt_fric"]
+    sn, so = cases["adept_stiff_smooth_no_ps"], cases["adept_stiff_smooth_opt"]
+    lines += [
+        "",
+        f"The DDA's plan is {100 * (d['duration_ratio'] - 1):.2f} % longer; without preshaping its "
+        f"mean tracking error is {_pct(dn['mean_tracking_mm'], cases['dda_no_ps']['mean_tracking_mm'])} "
+        f"of the bang-bang plan's, and OPT/FRIC leaves "
+        f"{_pct(do['mean_tracking_mm'], dn['mean_tracking_mm'])} of it (bang-bang plan: "
+        f"{_pct(cases['dda_opt_fric']['mean_tracking_mm'], cases['dda_no_ps']['mean_tracking_mm'])}). "
+        f"On the AdeptOne's streamed-setpoint model the learned PD leaves "
+        f"{_pct(so['max_tracking_mm'], sn['max_tracking_mm'])} of the smooth plan's maximum tracking "
+        f"error (bang-bang: "
+        f"{_pct(cases['adept_stiff_opt']['max_tracking_mm'], cases['adept_stiff_no_ps']['max_tracking_mm'])})"
+        + ("; a torque ramp the current loop follows is still far faster than the 16 ms setpoints, "
+           "and no PD inverse removes their transport delay."
+           if so["max_tracking_mm"] > 0.5 * sn["max_tracking_mm"] else "."),
         "",
     ]
+    return lines
+
+
+def _figures(results: dict) -> list[str]:
+    """The list of figures."""
+    lines = ["## Figures", ""]
     for name, what in FIGURES.items():
         lines.append(f"- `{name}`: {what}")
     return lines
@@ -328,4 +401,8 @@ def write(out: Path, data: dict) -> None:
         ),
         out / "fig11_adept_speed.png",
     )
+    sdes = data["smooth_desired"]["dda"]
+    save_figure(fig_plan_torques({"bang-bang": desired, "torque-rate limited": sdes},
+                                 "DDA: nominal torques of the two plans (beyond the paper)",
+                                 limit=10.0), out / "fig12_smooth_torques.png")
     atomic_write_text(out / "report.md", report_md(data["results"]))

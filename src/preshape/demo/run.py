@@ -16,7 +16,13 @@ Cases (keys of ``results.json``):
   a 16 ms transport delay that a PD model cannot preshape away);
 * beyond the paper: ``dda_ident`` (identification from one run + refinement) and
   ``dda_transfer`` (parameters learned on the demo path reused on a second path, next
-  to ``dda_b_opt``, learning on that path directly).
+  to ``dda_b_opt``, learning on that path directly);
+* beside the paper's rows, the same experiments on a *smooth* plan, the time-optimal
+  motion under a joint torque-rate limit from the drive's current loop
+  (:func:`smooth_rate`, ``docs/smooth.md``): ``dda_smooth_no_ps``,
+  ``dda_smooth_opt_fric``, ``adept_smooth_no_ps``, ``adept_smooth_opt``,
+  ``adept_stiff_smooth_no_ps``, ``adept_stiff_smooth_opt`` (``results["smooth"]`` has
+  the rates and the durations against the bang-bang plans').
 
 Outputs in the directory: ``report.md``, ``results.json`` and the figures (see
 :mod:`preshape.demo.report`, :mod:`preshape.demo.figures`).
@@ -33,6 +39,7 @@ from pathlib import Path
 from typing import TextIO
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import metrics, presets
 from ..controllers.linear import PD, DDACascade
@@ -42,6 +49,7 @@ from ..learning.search import LearnOptions, learn
 from ..learning.studies import cost_map, transfer
 from ..plants.simulated import SimulatedPlant
 from ..preshaping.shape import preshape
+from ..timeopt.smooth import solve_smooth
 from ..timeopt.solve import solve
 from ..trajectory import atomic_write_text
 from . import report
@@ -50,6 +58,34 @@ from .paper import PAPER, PAPER_INITIAL, PAPER_TABLE2, PAPER_TABLE3
 #: The desired trajectory is sampled this many times per control period: the interval
 #: averages of the nominal torque that preshaping holds are then accurate at switches.
 OVERSAMPLE = 10
+#: Smooth plans: the torque-rate limit lets a first-order current loop of time constant
+#: ``T_c`` lag a torque ramp by this fraction of the planning torque (``docs/smooth.md``).
+SMOOTH_LAG_FRACTION = 0.1
+
+
+def smooth_rate(tau_plan: ArrayLike, current_lag: float = presets.DDA_CURRENT_LAG) -> np.ndarray:
+    """Joint torque-rate limits from a drive's current loop, N·m/s.
+
+    A first-order current loop of time constant ``T_c`` follows a torque ramp of rate
+    ``R`` with a steady lag of ``R T_c``; the rate is the one whose lag is
+    :data:`SMOOTH_LAG_FRACTION` of the planning torque: ``R = 0.1 tau_plan / T_c``
+    (the DDA: ``0.1 · 10 N·m / 0.5 ms = 2000 N·m/s``, a full swing in 10 ms, twenty time
+    constants).
+
+    Parameters
+    ----------
+    tau_plan : float or array_like, shape (n_joints,)
+        Planning torque limits, N·m.
+    current_lag : float
+        The current loop's time constant ``T_c``, s (default the simulated DDA's,
+        :data:`preshape.presets.DDA_CURRENT_LAG`; the AdeptOne's drive is unknown and is
+        taken to be the same).
+
+    Returns
+    -------
+    ndarray, shape (n_joints,) (or () for a number)
+    """
+    return SMOOTH_LAG_FRACTION * np.asarray(tau_plan, dtype=float) / float(current_lag)
 
 
 @dataclass(frozen=True)
@@ -159,6 +195,7 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
     runs: dict = {}
     dda = _dda_cases(cfg, say, cases, runs)
     adept = _adept_cases(cfg, say, cases, runs)
+    smooth = _smooth_cases(cfg, say, cases, runs, dda, adept)
     robot, path, plan, desired = dda["robot"], dda["path"], dda["plan"], dda["desired"]
     results = {
         "config": {"quick": cfg.quick, "n_grid": cfg.n_grid, "budget": cfg.budget, "dt": cfg.dt},
@@ -171,6 +208,7 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
         },
         "adept": {"duration_s": adept["plan"].duration, "path_length_m": adept["path"].length,
                   "amplifier_limit_nm": adept["amp"].tolist()},
+        "smooth": smooth["summary"],
         "cases": cases,
         "paper": PAPER,
         "paper_table2": PAPER_TABLE2,
@@ -186,7 +224,7 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
     data = {"config": cfg, "robot": robot, "path": path, "plan": plan, "desired": desired,
             "runs": runs, "learned": dda["learned"], "cmap": dda["cmap"], "adept": adept["robot"],
             "apath": adept["path"], "adesired": adept["desired"], "ares": adept["ares"]["adept"],
-            "nominal": dda["nominal"], "results": results}
+            "nominal": dda["nominal"], "smooth_desired": smooth["desired"], "results": results}
     say("writing figures and report")
     report.write(out, data)
     say(f"done: {out / 'report.md'}")
@@ -277,11 +315,7 @@ def _adept_cases(cfg: DemoConfig, say: Progress, cases: dict, runs: dict) -> dic
     amp = 2.0 * adept.limits.tau_max   # amplifier peak: headroom above the plan
     atemplate = PD(kp=np.ones(2), kv=np.ones(2), dt=cfg.dt)
     ares = {}
-    models = (("adept", presets.adept_controller(adept, tau_max=amp),
-               "velocity-dominated PID, buffered setpoints"),
-              ("adept_stiff", presets.adept_stiff_controller(adept),
-               "the other model: stiff PID, streamed setpoints"))
-    for key, ctrl, what in models:
+    for key, ctrl, what in _adept_models(adept):
         aplant = SimulatedPlant(adept, ctrl, settle=0.2, warn=False)
         say(f"AdeptOne ({what}): no preshaping")
         runs[f"{key}_no_ps"] = abase = aplant.run(adesired)
@@ -301,6 +335,69 @@ def _adept_cases(cfg: DemoConfig, say: Progress, cases: dict, runs: dict) -> dic
                                           warnings=[str(w.message) for w in caught])
     return {"robot": adept, "path": apath, "plan": aplan, "desired": adesired, "amp": amp,
             "ares": ares}
+
+
+def _adept_models(adept) -> tuple:
+    """The two models of the AdeptOne's black box: ``(key, controller, what)`` each."""
+    amp = 2.0 * adept.limits.tau_max   # amplifier peak: headroom above the plan
+    return (("adept", presets.adept_controller(adept, tau_max=amp),
+             "velocity-dominated PID, buffered setpoints"),
+            ("adept_stiff", presets.adept_stiff_controller(adept),
+             "the other model: stiff PID, streamed setpoints"))
+
+
+# ------------------------------------------------------------------ smooth plans
+def _smooth_cases(cfg: DemoConfig, say: Progress, cases: dict, runs: dict, dda: dict,
+                  adept: dict) -> dict:
+    """The DDA's OPT/FRIC and the AdeptOne's two models on a torque-rate-limited plan
+    (beside the paper's rows, which stay on the bang-bang plan)."""
+    robot, path, bang = dda["robot"], dda["path"], dda["plan"]
+    counts = presets.DDA_COUNTS_PER_REV
+    rate = smooth_rate(presets.DDA_TAU_PLAN)
+    say(f"DDA (smooth plan): time-optimal under |dτ/dt| <= {float(rate):.0f} N·m/s (the current "
+        "loop's rule, docs/smooth.md)")
+    plan = solve_smooth(robot, path, n_grid=cfg.n_grid, torque_rate=float(rate), friction=False,
+                        warm_start=bang)
+    desired = plan.trajectory(cfg.dt / OVERSAMPLE)
+    say(f"DDA (smooth plan): {plan.duration:.4f} s, x{plan.duration / bang.duration:.4f} of "
+        f"bang-bang; NO PS, then OPT/FRIC (budget {cfg.budget} runs)")
+    plant = presets.dda_plant(robot)
+    fric = presets.dda_friction()
+    runs["dda_smooth_no_ps"] = base = plant.run(desired)
+    cases["dda_smooth_no_ps"] = _case(base, desired, robot, path, trials=1, counts=counts)
+    template = DDACascade(kp=np.array(PAPER_INITIAL["kp"]), kv=np.array(PAPER_INITIAL["kv"]))
+    res = learn(plant, desired, template, initial=PAPER_INITIAL, budget=cfg.budget, friction=fric,
+                baseline=base)
+    runs["dda_smooth_opt_fric"], cases["dda_smooth_opt_fric"] = _learned_case(
+        res, plant, desired, robot, path, friction=fric, counts=counts)
+    summary = {"dda": _smooth_summary(plan, bang, rate)}
+
+    arobot, apath, abang = adept["robot"], adept["path"], adept["plan"]
+    arate = smooth_rate(arobot.limits.tau_max)
+    aplan = solve_smooth(arobot, apath, n_grid=cfg.n_grid, torque_rate=arate, friction=False,
+                         warm_start=abang)
+    adesired = aplan.trajectory(cfg.dt / OVERSAMPLE)
+    summary["adept"] = _smooth_summary(aplan, abang, arate)
+    atemplate = PD(kp=np.ones(2), kv=np.ones(2), dt=cfg.dt)
+    for key, ctrl, what in _adept_models(arobot):
+        aplant = SimulatedPlant(arobot, ctrl, settle=0.2, warn=False)
+        say(f"AdeptOne ({what}, smooth plan x{aplan.duration / abang.duration:.4f} of bang-bang): "
+            f"NO PS, then learned PD (budget {cfg.budget})")
+        runs[f"{key}_smooth_no_ps"] = abase = aplant.run(adesired)
+        cases[f"{key}_smooth_no_ps"] = _case(abase, adesired, arobot, apath, trials=1)
+        ares = learn(aplant, adesired, atemplate, initial="from_run", budget=cfg.budget,
+                     baseline=abase, robot=arobot, choose="task")
+        runs[f"{key}_smooth_opt"], cases[f"{key}_smooth_opt"] = _learned_case(
+            ares, aplant, adesired, arobot, apath)
+    return {"summary": summary, "desired": {"dda": desired, "adept": adesired}}
+
+
+def _smooth_summary(plan, bang, rate) -> dict:
+    return {"torque_rate_nm_s": np.atleast_1d(rate).tolist(), "duration_s": plan.duration,
+            "bang_bang_duration_s": bang.duration, "duration_ratio": plan.duration / bang.duration,
+            "gap_rel": plan.stats["gap_rel"], "check_excess_rel": plan.stats["check_excess_rel"],
+            "rate_violation_10khz": plan.rate_violation(1e-4)["torque rate"],
+            "limit_violation_10khz": plan.max_violation(1e-4)}
 
 
 def _json(obj):
