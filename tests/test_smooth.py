@@ -115,3 +115,34 @@ def test_solve_hands_third_order_limits_to_the_smooth_solver(dda_smooth):
         assert out.duration == pytest.approx(res.duration, rel=1e-12)
     plain = timeopt.solve(robot, path, n_grid=300, friction=False)
     assert not isinstance(plain, SmoothResult) and plain.duration < res.duration
+
+
+def test_servo_reference_speed_limit_keeps_the_preshaped_reference_within_it():
+    """Planned under ServoReferenceSpeedLimit, ``qd + (dtau/dt + kv qdd) / kp`` (from
+    differences of the sampled motion and of inverse dynamics, not the solver's rows)
+    stays within the limit, and so does the reference preshaped for that servo (a fine
+    digital servo whose velocity term reads the period's mean velocity, as MuJoCo's
+    implicit integrators: up to its sampling); the plain plan's reference does not."""
+    from preshape.controllers import PositionServo
+    from preshape.robots.base import JointLimits
+    from preshape.timeopt.third_order import ServoReferenceSpeedLimit
+
+    robot = presets.two_link_arm(gravity=True)
+    robot.limits = JointLimits.make(2, tau_max=robot.limits.tau_max, qd_max=[3.0, 3.0])
+    rng = np.random.default_rng(11)
+    path = JointSpline(rng.uniform(-0.8, 0.8, (4, 2)) + [0.0, 1.0], robot=robot)
+    kp, kv = np.array([900.0, 400.0]), np.array([90.0, 40.0])
+    limit = 0.9 * 3.0
+    res = solve_smooth(robot, path, n_grid=200, friction=False,
+                       constraints=[ServoReferenceSpeedLimit(kp, kv, fraction=0.9)])
+    t = np.linspace(0.0, res.duration, 4001)
+    tr = res.sample(t)
+    ydot = tr.qd + (res.rates(t)["torque rate"] + kv * tr.qdd) / kp
+    assert np.max(np.abs(ydot)) <= limit * (1 + 1e-6)
+    assert np.max(np.abs(ydot)) >= 0.99 * limit            # the limit is what binds
+    servo = PositionServo(kp=kp, kv=kv, dt=1e-4, feedback="forward")
+    ref = preshape(res.trajectory(1e-5), servo, robot=robot, allow_out_of_limits=True)
+    assert np.max(np.abs(ref.trajectory.qd)) <= limit * (1 + 1e-3)
+    plain = timeopt.solve(robot, path, n_grid=200, friction=False)
+    ref0 = preshape(plain.trajectory(1e-5), servo, robot=robot, allow_out_of_limits=True)
+    assert np.max(np.abs(ref0.trajectory.qd)) > 1.1 * limit

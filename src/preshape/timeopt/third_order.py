@@ -14,7 +14,10 @@ path point, of one canonical form (:class:`RateRows`)::
   (``'`` = ``d/ds``). The Coulomb term ``Fc sign(q'_j)`` is constant between the joint's
   reversals and jumps by ``2 Fc`` at each; no motion that keeps moving along the path can
   ramp it, so its jumps are not part of the rate (the limit bounds the rate of the rest of
-  the torque, which is what the drive must produce smoothly).
+  the torque, which is what the drive must produce smoothly);
+* the speed of a position servo's reference (:class:`ServoReferenceSpeedLimit`), ``qd +
+  (dtau/dt + kv qdd) / kp``: the torque rate's rows over ``kp`` plus ``q' sd`` and
+  ``kv (q'' x + q' u) / kp``.
 
 The derivatives along the path that the path does not give (``q'''`` and ``a', b', c'``)
 come from :func:`stretch_derivative`: a five-point (fourth-order) finite difference with
@@ -36,8 +39,8 @@ from ..exceptions import InputError, joint_name
 from ..paths.base import JointPath
 from ..robots.base import Robot, per_joint
 
-__all__ = ["JointJerkLimit", "JointTorqueRateLimit", "RateRows", "ThirdOrderConstraint",
-           "ThirdOrderSamples", "stretch_derivative"]
+__all__ = ["JointJerkLimit", "JointTorqueRateLimit", "RateRows", "ServoReferenceSpeedLimit",
+           "ThirdOrderConstraint", "ThirdOrderSamples", "stretch_derivative"]
 
 
 def stretch_derivative(s: np.ndarray, f: np.ndarray, stretch: np.ndarray) -> np.ndarray:
@@ -279,3 +282,71 @@ class JointJerkLimit(ThirdOrderConstraint):
         return RateRows(A=samples.dq, B=3.0 * samples.ddq, C=samples.dddq, D=z, E=z, F=z,
                         lo=lo, hi=hi, names=[f"jerk {joint_name(j)}" for j in range(n)],
                         unit=["rad/s³"] * n)
+
+
+class ServoReferenceSpeedLimit(ThirdOrderConstraint):
+    """The speed of the reference a position servo needs, within the joints' speed limits.
+
+    A servo ``u = kp (y - q) - kv qd`` applies the torque ``u`` only while its reference
+    leads the motion: ``y = q + (u + kv qd) / kp``, so the reference's speed is ``dy/dt =
+    qd + (du/dt + kv qdd) / kp`` (Shiller & Chang 1995, eq. 9 for this controller): the
+    torque's rate and the joint acceleration, each over the servo's gains, add to the
+    joint speed. This limit keeps ``|dy/dt| <= fraction qd_max`` along the motion, with
+    ``u`` the torque of :class:`JointTorqueRateLimit` (rigid body, gravity, viscous
+    friction; a Coulomb term's jumps at a joint's reversals step the reference by ``2 Fc /
+    kp``, not part of the rate). A preshaped reference (:func:`preshape.preshaping.preshape`
+    with this servo) then stays within the speed limits, up to the servo's sampling.
+
+    Parameters
+    ----------
+    kp : float or array_like, shape (n_joints,)
+        Position gains, N·m/rad, > 0.
+    kv : float or array_like, shape (n_joints,)
+        Velocity gains, N·m·s/rad, >= 0.
+    qd_max : float or array_like, shape (n_joints,), optional
+        Speed limits of the reference, rad/s (default the robot's ``limits.qd_max``).
+    fraction : float
+        Fraction of ``qd_max`` allowed, in (0, 1].
+
+    Examples
+    --------
+    >>> con = ServoReferenceSpeedLimit(kp=[2000.0] * 6, kv=[400.0] * 6, fraction=0.95)  # doctest: +SKIP
+    >>> res = solve(robot, path, constraints=[con])                                    # doctest: +SKIP
+    """
+
+    def __init__(self, kp: ArrayLike, kv: ArrayLike, qd_max: ArrayLike | None = None,
+                 fraction: float = 1.0) -> None:
+        if not (np.isfinite(fraction) and 0 < fraction <= 1):
+            raise InputError(f"fraction: expected a fraction in (0, 1] of qd_max, got {fraction!r}")
+        self.kp, self.kv, self.qd_max, self.fraction = kp, kv, qd_max, float(fraction)
+
+    def _gains(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        kp = per_joint("kp", self.kp, n, positive=True)
+        kv = per_joint("kv", self.kv, n)
+        for j in range(n):
+            if not (np.isfinite(kp[j]) and np.isfinite(kv[j]) and kv[j] >= 0):
+                raise InputError(f"kv of {joint_name(j)} is {kv[j]:g} N·m·s/rad, must be a number >= 0"
+                                 if np.isfinite(kp[j]) else
+                                 f"kp of {joint_name(j)} is {kp[j]:g} N·m/rad, must be finite")
+        return kp, kv
+
+    def limits(self, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+        n = robot.n_joints
+        vmax = (np.asarray(robot.limits.qd_max, float) if self.qd_max is None
+                else per_joint("qd_max", self.qd_max, n, positive=True))
+        hi = self.fraction * vmax
+        return -hi, hi
+
+    def rows(self, samples: ThirdOrderSamples, friction: bool) -> RateRows:
+        robot = samples.robot
+        n = robot.n_joints
+        kp, kv = self._gains(n)
+        a, b, _ = samples.dynamics()
+        da, db, dc = samples.dynamics_rates()
+        fv = np.asarray(robot.friction.viscous, float) if friction else np.zeros(n)
+        lo, hi = self.limits(robot)
+        # dy/dt = q' sd + (dtau/dt + kv (q'' x + q' u)) / kp, dtau/dt as JointTorqueRateLimit's
+        return RateRows(A=a / kp, B=(da + 2.0 * b) / kp, C=db / kp, D=dc / kp + samples.dq,
+                        E=(fv + kv) * samples.ddq / kp, F=(fv + kv) * samples.dq / kp, lo=lo, hi=hi,
+                        names=[f"servo reference speed {joint_name(j)}" for j in range(n)],
+                        unit=["rad/s"] * n)
