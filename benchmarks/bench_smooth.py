@@ -10,8 +10,10 @@ Prints, each beside its reference in the same process:
   (a full swing from -10 to +10 N·m in 10 ms, 20 current-loop time constants). Duration
   against the bang-bang optimum, and the limits at 10 kHz (torque by inverse dynamics,
   rate by central differences of it);
-* the UR5e-class arm along a tool line, jerk-limited (500 rad/s³) at N = 1000: solve time,
-  jerk and torque at 10 kHz, and its tool's distance from the path;
+* the UR5e-class arm along a tool line, jerk-limited (500 rad/s³) at N = 1000: solve time
+  (the median of :data:`REPEATS` solves, the bang-bang warm start included; beside it the
+  median of the bang-bang solve alone and the load average, since the machine may be
+  shared), jerk and torque at 10 kHz, and its tool's distance from the path;
 * the anchor: toppra's torque-limited time-optimal motion along the same path, then
   ruckig tracking it online at 1 kHz under the same jerk limit (the smoothing that is
   advised for jerk limits): its tool's largest distance from the path (mm) and its
@@ -21,7 +23,8 @@ Prints, each beside its reference in the same process:
   no preshaping of the same plan.
 
 Last line: JSON with ``duration_ratio_vs_bangbang_dda``, ``max_rate_violation_rel``,
-``max_jerk_violation_rel``, ``solve_ms_6dof_n1000``, ``ruckig_path_deviation_mm``,
+``max_jerk_violation_rel``, ``solve_ms_6dof_n1000`` (``solve_cpu_ms_6dof_n1000``,
+``bangbang_ms_6dof_n1000``, ``load_average_1min`` beside it), ``ruckig_path_deviation_mm``,
 ``ruckig_duration_s``, ``ours_duration_s``, ``ours_path_deviation_mm``,
 ``adept_streamed_ratio_smooth``, ``dda_opt_fric_smooth_ratio``.
 """
@@ -29,6 +32,7 @@ Last line: JSON with ``duration_ratio_vs_bangbang_dda``, ``max_rate_violation_re
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -42,16 +46,18 @@ import hard_paths as hp  # noqa: E402
 from preshape import metrics, presets  # noqa: E402
 from preshape.controllers import PD, DDACascade  # noqa: E402
 from preshape.demo.paper import PAPER_INITIAL  # noqa: E402
+from preshape.demo.run import smooth_rate  # noqa: E402
 from preshape.learning import learn  # noqa: E402
 from preshape.paths import ToolPath  # noqa: E402
 from preshape.paths.curves import Line  # noqa: E402
 from preshape.plants import SimulatedPlant  # noqa: E402
 from preshape.timeopt import solve, solve_smooth  # noqa: E402
 
-DDA_RATE = 0.1 * presets.DDA_TAU_PLAN / presets.DDA_CURRENT_LAG   # 2000 N·m/s
+DDA_RATE = float(smooth_rate(presets.DDA_TAU_PLAN))   # 0.1 · 10 N·m / 0.5 ms = 2000 N·m/s
 UR_JERK = 500.0
 N = 1000
 BUDGET = 8
+REPEATS = 7
 
 
 def _ur_case():
@@ -148,20 +154,34 @@ def main() -> int:
           f"solve {1e3 * sm.stats['solve_time_s']:.0f} ms, gap {sm.stats['gap_rel']:.2g}")
     # ---------------------------------------------------------------- the UR5e
     ur, upath = _ur_case()
-    times = []
-    for _ in range(2):
-        t0 = time.perf_counter()
+    solve_smooth(ur, upath, n_grid=N, jerk=UR_JERK)          # compiled kernels loaded
+    load0 = os.getloadavg()[0]
+    times, cpu, bang_times = [], [], []
+    for _ in range(REPEATS):
+        t0, c0 = time.perf_counter(), time.process_time()
         us = solve_smooth(ur, upath, n_grid=N, jerk=UR_JERK)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+        t0 = time.perf_counter()
+        solve(ur, upath, n_grid=N)
+        bang_times.append(time.perf_counter() - t0)
+    load = 0.5 * (load0 + os.getloadavg()[0])
     jv = us.rate_violation(1e-4)
     tr = us.trajectory(1e-4)
-    out["solve_ms_6dof_n1000"] = 1e3 * min(times)
+    out["solve_ms_6dof_n1000"] = 1e3 * float(np.median(times))
+    out["solve_cpu_ms_6dof_n1000"] = 1e3 * float(np.median(cpu))
+    out["bangbang_ms_6dof_n1000"] = 1e3 * float(np.median(bang_times))
+    out["load_average_1min"] = load
     out["max_rate_violation_rel"] = rv["torque rate"]
     out["max_jerk_violation_rel"] = jv["jerk"]
     out["ours_duration_s"] = us.duration
     out["ours_path_deviation_mm"] = _path_deviation_mm(ur, upath, tr.q)
     print(f"UR5e tool line {upath.length:.3f} m: jerk <= {UR_JERK:g} rad/s³ {us.duration:.4f} s "
-          f"(bang-bang {us.bang_bang_duration:.4f} s), solve {out['solve_ms_6dof_n1000']:.0f} ms; "
+          f"(bang-bang {us.bang_bang_duration:.4f} s), solve {out['solve_ms_6dof_n1000']:.0f} ms "
+          f"(median of {REPEATS}, CPU {out['solve_cpu_ms_6dof_n1000']:.0f} ms; the bang-bang solve "
+          f"alone {out['bangbang_ms_6dof_n1000']:.0f} ms; load average {load:.2f} on "
+          f"{os.cpu_count()} cores; {us.stats['newton_steps']} interior-point iterations, "
+          f"gap {us.stats['gap_rel']:.2g}); "
           f"10 kHz: jerk {jv['jerk']:.2g}, torque/speed {hp.violation(us):.2g}; tool off the path "
           f"{out['ours_path_deviation_mm']:.2g} mm")
     T_top, T_rk, dev = _toppra_ruckig(ur, upath, UR_JERK)
@@ -179,9 +199,9 @@ def main() -> int:
           f"{m1.mean_tracking_mm:.4f} mm (ratio {out['dda_opt_fric_smooth_ratio']:.4f}; budget {BUDGET})")
     adept, apath = presets.adept_one(), presets.adept_path()
     ab = solve(adept, apath, n_grid=N, friction=False)
-    # the AdeptOne's drive is unknown: the same rule, a tenth of its smaller torque limit
-    # per current-loop time constant of 0.5 ms (as the DDA's)
-    arate = 0.1 * np.asarray(presets.ADEPT_TAU_MAX) / presets.DDA_CURRENT_LAG
+    # the AdeptOne's drive is unknown: the same rule, a tenth of its torque limits per
+    # current-loop time constant of 0.5 ms (as the DDA's; the demo's rows use the same)
+    arate = smooth_rate(adept.limits.tau_max)
     asm = solve_smooth(adept, apath, n_grid=N, torque_rate=arate, friction=False, warm_start=ab)
     aplant = SimulatedPlant(adept, presets.adept_stiff_controller(adept), settle=0.2, warn=False)
     a0, a1 = _learned_ratio(aplant, asm.trajectory(1e-4), adept, apath,

@@ -50,6 +50,8 @@ _KAPPA = 1e10
 _ARMIJO = 1e-4
 _MAX_ITER = 200
 _MAX_LS = 40
+#: Starting μ per term, relative to the duration.
+_MU0 = 10.0
 
 
 @dataclass
@@ -574,7 +576,7 @@ def interior_point(model: Model, y: np.ndarray, tol: float, stats: BarrierStats,
         raise ValueError("interior_point: the start is not strictly feasible")
     m = max(model.n_terms, 1)
     f, _, _ = objective_kernel(y, model.kind, model.h, False)
-    mu = mu0 if mu0 is not None else f / m
+    mu = mu0 if mu0 is not None else _MU0 * f / m
     zero = np.zeros(R)
     if lam is None:
         l_lo, l_hi = np.zeros(R), np.zeros(R)

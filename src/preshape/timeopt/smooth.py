@@ -543,7 +543,11 @@ class _Points:
         seg, th, is_solve = _points_of(self.thetas)
         s, prob, iu, rows3 = self._evaluate(seg, th)
         P = seg.size
-        S2 = self.cset.scales(prob)
+        # each row's scale: its largest finite bound magnitude along the path (else 1)
+        lim = np.maximum(np.where(np.isfinite(prob.hi), np.abs(prob.hi), 0.0),
+                         np.where(np.isfinite(prob.lo), np.abs(prob.lo), 0.0))
+        top = lim.max(axis=0) if lim.shape[0] else np.zeros(lim.shape[1])
+        S2 = np.where(top > 0, top, 1.0)
         m2 = S2.size
         vc = prob.vcap[iu]
         has_vc = vc < 0.999 * BIG
