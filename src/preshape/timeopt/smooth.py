@@ -85,10 +85,11 @@ DEFAULT_TOL = 1e-6
 #: row's scale) that is accepted without refining that segment.
 CHECK_TOL = 1e-9
 _BASE_THETAS = (0.0, 0.5, 1.0)
-_MAX_REFINE = 4
+_MAX_REFINE = 6
 _GRADE_LEVELS = 12     # halvings of the end segments at rest
 _MARGIN_ROUNDS = 2     # rounds of margins before the samples are refined
 _MARGIN_SAFETY = 1.5   # factor on a check point's excess that a margin takes
+_CHECK_SPACING = 5e-4  # largest spacing of the check points, fraction of the path length
 _START_SLACK = 1e-3   # smallest relative slack of the scaled-down start
 _BULGE_TOL = 1e-4     # gap at which margins are taken from the rows' dips between samples
 _START_WINDOWS = 8    # the start's time windows: T 2^-k, k = 8 ... 0
@@ -323,9 +324,8 @@ def solve_smooth(robot: Robot, path: JointPath, *, n_grid: int = 1000,
             stats.times["check"] += time.perf_counter() - t0
             break
         refinements += 1
-        if refinements <= _MARGIN_ROUNDS:
-            pts.widen(y)
-        else:
+        pts.widen(y)
+        if refinements > _MARGIN_ROUNDS:       # margins alone did not do: samples too
             pts.refine(bad)
             lam = None
         model = pts.model()
@@ -537,17 +537,19 @@ class _Points:
                      for r in rows3]
         return s, prob, iu, rows3
 
-    def build(self) -> None:
-        """Evaluate every row at the solve points and their midpoints (the dense table)."""
-        task = self.task
-        seg, th, is_solve = _points_of(self.thetas)
+    def _table(self, seg: np.ndarray, th: np.ndarray, scale: np.ndarray | None = None):
+        """Every row at the points ``(seg, th)``: ``(s, W (P, K, 6), lo, hi (P, K), scale
+        (K,), names, units, m2)``, each row normalized by its scale (by default its
+        largest finite bound magnitude over the points, else 1)."""
         s, prob, iu, rows3 = self._evaluate(seg, th)
         P = seg.size
-        # each row's scale: its largest finite bound magnitude along the path (else 1)
-        lim = np.maximum(np.where(np.isfinite(prob.hi), np.abs(prob.hi), 0.0),
-                         np.where(np.isfinite(prob.lo), np.abs(prob.lo), 0.0))
-        top = lim.max(axis=0) if lim.shape[0] else np.zeros(lim.shape[1])
-        S2 = np.where(top > 0, top, 1.0)
+        if scale is None:
+            lim = np.maximum(np.where(np.isfinite(prob.hi), np.abs(prob.hi), 0.0),
+                             np.where(np.isfinite(prob.lo), np.abs(prob.lo), 0.0))
+            top = lim.max(axis=0) if lim.shape[0] else np.zeros(lim.shape[1])
+            S2 = np.where(top > 0, top, 1.0)
+        else:
+            S2 = scale[:prob.a.shape[1]]
         m2 = S2.size
         vc = prob.vcap[iu]
         has_vc = vc < 0.999 * BIG
@@ -582,6 +584,19 @@ class _Points:
                 W[:, m2 + 1:, f] = cat[key] / S3
             lo[:, m2 + 1:] = lo3 / S3
             hi[:, m2 + 1:] = hi3 / S3
+        return s, W, lo, hi, np.concatenate([S2, [1.0], S3]), names, units, m2
+
+    def build(self) -> None:
+        """Evaluate every row at the solve points and their midpoints (the dense table)."""
+        task = self.task
+        # check points spaced at most _CHECK_SPACING of the path: one between two solve
+        # points on fine grids, three on coarse ones (their rows are less quadratic)
+        h = float(np.max(np.diff(task.grid.s))) / 2
+        self.n_check = 1 if h <= _CHECK_SPACING * float(task.grid.s[-1]) * 1.0001 else 3
+        seg, th, is_solve, centre = _points_of(self.thetas, self.n_check)
+        self.centre = centre
+        s, W, lo, hi, scale, names, units, m2 = self._table(seg, th)
+        P, K = W.shape[0], W.shape[1]
         # second-order and speed rows: every solve point but the duplicated segment ends
         # (θ = 1 except on the last segment) and the ends at rest (held still there)
         kind = task.kind
@@ -596,7 +611,7 @@ class _Points:
         self.seg, self.th, self.s, self.is_solve = seg, th, s, is_solve
         self.W, self.lo, self.hi, self.use = W, lo, hi, use
         self.K, self.m2 = K, m2
-        self.scale = np.concatenate([S2, [1.0], S3])
+        self.scale = scale
         self.names, self.units = names, units
         self.rptr_full = np.arange(0, P * K + 1, K, dtype=np.int64)
         self.W_flat = np.ascontiguousarray(W.reshape(P * K, 6))
@@ -663,7 +678,7 @@ class _Points:
             self._excess = np.full((N, self.K), np.inf)
             self.last_excess = np.inf
             return np.ones(N, dtype=bool)
-        k = np.flatnonzero(~self.is_solve)          # a midpoint: its neighbours are solve points
+        k = np.flatnonzero(self.centre)             # a quadratic through k - 1, k, k + 1
         with np.errstate(invalid="ignore"):
             e = np.maximum(_quad_excess(hi[k - 1] - v[k - 1], hi[k] - v[k], hi[k + 1] - v[k + 1]),
                            _quad_excess(v[k - 1] - lo[k - 1], v[k] - lo[k], v[k + 1] - lo[k + 1]))
@@ -701,7 +716,7 @@ class _Points:
         v = self.values(y)
         if v is None:
             return base
-        k = np.flatnonzero(~self.is_solve)
+        k = np.flatnonzero(self.centre)
         e = np.full((k.size, self.K), -1.0)
         with np.errstate(invalid="ignore"):
             for lo_side in (False, True):
@@ -747,30 +762,34 @@ def _segment_max(seg: np.ndarray, e: np.ndarray, N: int) -> np.ndarray:
     return w
 
 
-def _points_of(thetas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every segment's solve points and their midpoints, sorted by segment and ``θ``:
-    ``(seg, th, is_solve)``, each (P,)."""
-    sizes = np.array([t.size for t in thetas])
-    if (sizes == sizes[0]).all() and all(t is thetas[0] or np.array_equal(t, thetas[0])
-                                         for t in thetas):
-        t0 = thetas[0]
-        both = np.empty(2 * t0.size - 1)
-        both[0::2] = t0
-        both[1::2] = 0.5 * (t0[:-1] + t0[1:])
+def _points_of(thetas: list[np.ndarray], n_check: int = 1
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every segment's solve points and ``n_check`` (1 or 3) check points evenly between
+    each two, sorted by segment and ``θ``: ``(seg, th, is_solve, centre)``, each (P,);
+    ``centre`` marks the check points at which :meth:`_Points.check` centres a quadratic
+    (the middle one of 1, the first and last of 3: with their neighbours they cover the
+    pair)."""
+    f = np.arange(1, n_check + 1) / (n_check + 1)
+    is_c = np.zeros(n_check, dtype=bool)
+    is_c[0::2] = True
+
+    def expand(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        inner = t[:-1, None] + f[None, :] * np.diff(t)[:, None]
+        both = np.column_stack([t[:-1], inner]).ravel()
+        sol = np.tile(np.r_[True, np.zeros(n_check, dtype=bool)], t.size - 1)
+        cen = np.tile(np.r_[False, is_c], t.size - 1)
+        return np.r_[both, t[-1]], np.r_[sol, True], np.r_[cen, False]
+
+    t0 = thetas[0]
+    if all(t is t0 or np.array_equal(t, t0) for t in thetas):
+        both, sol, cen = expand(t0)
         N = len(thetas)
-        seg = np.repeat(np.arange(N, dtype=np.int64), both.size)
-        th = np.tile(both, N)
-        is_solve = np.tile(np.arange(both.size) % 2 == 0, N)
-        return seg, th, is_solve
-    segs, ths, sol = [], [], []
-    for i, t in enumerate(thetas):
-        both = np.empty(2 * t.size - 1)
-        both[0::2] = t
-        both[1::2] = 0.5 * (t[:-1] + t[1:])
-        segs.append(np.full(both.size, i, dtype=np.int64))
-        ths.append(both)
-        sol.append(np.arange(both.size) % 2 == 0)
-    return np.concatenate(segs), np.concatenate(ths), np.concatenate(sol)
+        return (np.repeat(np.arange(N, dtype=np.int64), both.size), np.tile(both, N),
+                np.tile(sol, N), np.tile(cen, N))
+    parts = [expand(t) for t in thetas]
+    seg = np.concatenate([np.full(p[0].size, i, dtype=np.int64) for i, p in enumerate(parts)])
+    return (seg, np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+            np.concatenate([p[2] for p in parts]))
 
 
 def _quad_excess(fa: np.ndarray, fm: np.ndarray, fb: np.ndarray) -> np.ndarray:
@@ -837,48 +856,61 @@ def _project(task: _Task, model: Model, x_t: np.ndarray, u_t: np.ndarray) -> np.
     return y0 + kkt_solve(model, Hb, -wts * (y0 - y_t), eq_rhs=-model.eq_residual(y0))
 
 
-def _scaled(model: Model, y: np.ndarray) -> tuple[np.ndarray, float]:
-    """``α y`` with the largest ``α <= 1`` found (a geometric search, then bisection)
-    at which every row's slack exceeds :data:`_START_SLACK`, and its duration (``inf``
-    if none)."""
+def _toward(model: Model, base: np.ndarray | None, y: np.ndarray) -> tuple[np.ndarray, float]:
+    """``base + β (y - base)`` with the largest ``β <= 1`` found (a geometric search, then
+    bisection) at which every row's slack exceeds :data:`_START_SLACK`, and its duration
+    (``inf`` if none). ``base`` None: ``β y``, the motion slowed down toward rest (from
+    rest to rest every row holds in the limit)."""
+    def point(b: float) -> np.ndarray:
+        return b * y if base is None else base + b * (y - base)
+
     lo = 1.0
     if model.min_slack(y) <= _START_SLACK:
         for _ in range(60):
             lo *= 0.5
-            if model.min_slack(lo * y) > _START_SLACK:
+            if model.min_slack(point(lo)) > _START_SLACK:
                 break
         else:
             return y, np.inf
         hi = 2.0 * lo
         for _ in range(6):
             mid = 0.5 * (lo + hi)
-            if model.min_slack(mid * y) > _START_SLACK:
+            if model.min_slack(point(mid)) > _START_SLACK:
                 lo = mid
             else:
                 hi = mid
-    ys = lo * y
+    ys = point(lo)
     f, _, _ = objective_kernel(ys, model.kind, model.h, False)
     return ys, float(f)
 
 
 def _start(task: _Task, model: Model, warm: TimeOptimalResult) -> np.ndarray:
     """A start from the bang-bang optimum: averaged over a window in time
-    (:func:`_smoothed`), projected on the equalities and, from rest to rest, scaled down
-    until every row has a slack of :data:`_START_SLACK`; the window (``T 2^-k``, ``T``
-    the bang-bang duration) that gives the shortest such start. With a moving end, the
-    window whose start has the largest smallest slack (a phase one follows)."""
+    (:func:`_smoothed`), projected on the equalities and brought in until every row has a
+    slack of :data:`_START_SLACK` (:func:`_toward`): from rest to rest slowed down toward
+    rest, else blended with a slow motion that keeps the boundary speeds (``x`` from
+    ``sd_start²`` to ``sd_end²`` along a smoothstep in ``s``, zero path acceleration at
+    both ends); the window (``T 2^-k``, ``T`` the bang-bang duration) that gives the
+    shortest such start. If none is found (the slow motion leaves a limit), the window
+    whose start has the largest smallest slack (a phase one follows)."""
     T = warm.duration
-    rest = task.x0 == 0.0 and task.x1 == 0.0
+    base, fallback = None, False
+    if not (task.x0 == 0.0 and task.x1 == 0.0):
+        r = task.grid.s / task.grid.s[-1]
+        dx = task.x1 - task.x0
+        base = _project(task, model, task.x0 + dx * (3 * r**2 - 2 * r**3),
+                        dx * (6 * r - 6 * r**2) / (2 * task.grid.s[-1]))
+        fallback = not model.min_slack(base) > _START_SLACK
     tried: dict[int, tuple[float, np.ndarray]] = {}
 
     def score(k: int) -> float:
         if k not in tried:
             y = _project(task, model, *_smoothed(task, warm, T * 2.0 ** -k))
-            if rest:
-                y, f = _scaled(model, y)
-                tried[k] = (-f, y)
-            else:
+            if fallback:
                 tried[k] = (model.min_slack(y), y)
+            else:
+                y, f = _toward(model, base, y)
+                tried[k] = (-f, y)
         return tried[k][0]
 
     # a descent over k from the middle of 0 ... _START_WINDOWS (the score is unimodal in
