@@ -63,6 +63,10 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_plant.py
 	$(BIN)/python benchmarks/bench_learning.py
 	$(BIN)/python benchmarks/bench_startup.py
+	$(BIN)/python benchmarks/bench_dynamics.py
+	$(BIN)/python benchmarks/bench_tool_path.py
+	$(BIN)/python benchmarks/bench_six_joint.py
+	$(BIN)/python benchmarks/bench_smooth.py
 
 clean:
 	rm -rf $(VENV) $(VENV_NEWEST) $(DEMO_OUT) build src/*.egg-info

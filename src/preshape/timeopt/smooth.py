@@ -306,6 +306,7 @@ def solve_smooth(robot: Robot, path: JointPath, *, n_grid: int = 1000,
     if smin <= 0:
         raise InfeasibleError(_infeasible_message(task, pts, y))
     y_in = y                                  # strictly inside: the way back in after a margin
+    lam: tuple[np.ndarray, np.ndarray] | None
     y, lam = interior_point(model, y, max(tol, _BULGE_TOL), stats)
     t0 = time.perf_counter()
     bulged = pts.widen_by_bulge(y)
@@ -686,7 +687,7 @@ class _Points:
         w = _segment_max(self.seg[k], e, N)
         self._excess = w
         self.last_excess = max(float(np.max(w, initial=-1.0)), 0.0)
-        return (w > CHECK_TOL).any(axis=1)
+        return np.asarray((w > CHECK_TOL).any(axis=1))
 
     def widen(self, y: np.ndarray) -> None:
         """Margins from the last check: in a flagged segment each row's bound comes in,
