@@ -15,12 +15,29 @@
 Learning knows nothing of scenario files (:func:`preshape.scenario.learn_scenario` does).
 """
 
-from .common import STRUCTURE_TYPES, ise, plant_cost, quiet_unsettled, reference_for
-from .identification import Identification, error_derivative, fit_closed_loop, identify, law_regressors
-from .log import LOG_FORMAT, LOG_VERSION, LearningResult, Trial
-from .search import CHOICES, LearnOptions, learn
-from .studies import (CostMap, StructureChoice, TransferResult, choose_structure, cost_map,
-                      cost_map_figures, plot_cost_map, transfer)
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_namespace
+
+# each name loads its module on first use
+__getattr__, __dir__ = lazy_namespace(__name__, {
+    "common": ("CHOICES", "STRUCTURE_TYPES", "ise", "plant_cost", "quiet_unsettled", "reference_for"),
+    "identification": ("Identification", "error_derivative", "fit_closed_loop", "identify",
+                       "law_regressors"),
+    "log": ("LOG_FORMAT", "LOG_VERSION", "LearningResult", "Trial"),
+    "search": ("LearnOptions", "learn"),
+    "studies": ("CostMap", "StructureChoice", "TransferResult", "choose_structure", "cost_map",
+                "cost_map_figures", "plot_cost_map", "transfer"),
+})
+
+if TYPE_CHECKING:
+    from .common import CHOICES, STRUCTURE_TYPES, ise, plant_cost, quiet_unsettled, reference_for
+    from .identification import (Identification, error_derivative, fit_closed_loop, identify,
+                                 law_regressors)
+    from .log import LOG_FORMAT, LOG_VERSION, LearningResult, Trial
+    from .search import LearnOptions, learn
+    from .studies import (CostMap, StructureChoice, TransferResult, choose_structure, cost_map,
+                          cost_map_figures, plot_cost_map, transfer)
 
 __all__ = ["CHOICES", "CostMap", "Identification", "LOG_FORMAT", "LOG_VERSION", "LearnOptions",
            "LearningResult", "STRUCTURE_TYPES", "StructureChoice", "Trial", "TransferResult",

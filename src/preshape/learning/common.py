@@ -11,23 +11,29 @@ from __future__ import annotations
 import contextlib
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any, TypeAlias
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import controllers as ctl
 from ..exceptions import InputError, PreshapeWarning
-from ..metrics import evaluate
-from ..plants.base import Plant
-from ..preshaping.reference import Reference
-from ..preshaping.shape import preshape
 from ..robots.base import Friction, Robot
 from ..trajectory import Trajectory
+
+# metrics and preshaping are imported by the functions that use them: the scenario files read
+# STRUCTURE_TYPES and CHOICES to check a [learn] table, also when they only plan
+if TYPE_CHECKING:
+    from ..plants.base import Plant
+    from ..preshaping.reference import Reference
 
 #: Controller classes and their ``type`` in scenario files (docs/scenario.md), which is
 #: also the format of the ``"controller"`` table of a learning result.
 STRUCTURE_TYPES = {"PD": "pd", "PositionServo": "servo", "PID": "pid", "DDACascade": "dda_cascade"}
+
+#: The rules that choose the answer among the measured trials (``choose`` of
+#: :func:`~preshape.learning.search.learn`).
+CHOICES = ("joint", "total", "task")
 
 #: A controller template whose gains are learned (:func:`check_structure`).
 Structure: TypeAlias = ctl.PD | ctl.PositionServo | ctl.PID | ctl.DDACascade
@@ -49,6 +55,8 @@ def ise(run: Trajectory, desired: Trajectory, t_end: float | None = None) -> np.
     t_end : float, optional
         Last time counted, s (default: the whole run).
     """
+    from ..metrics import evaluate
+
     return evaluate(run, desired, t_end=np.inf if t_end is None else t_end).ise
 
 
@@ -87,6 +95,8 @@ def default_shaper(desired: Trajectory, controller: ctl.LinearController,
     **kw
         More keyword arguments of :func:`~preshape.preshaping.preshape`.
     """
+    from ..preshaping.shape import preshape
+
     return preshape(desired, controller, friction=friction, **kw)
 
 

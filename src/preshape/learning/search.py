@@ -59,7 +59,7 @@ from ..plants.base import Plant
 from ..preshaping.shape import rest_torque
 from ..robots.base import Friction, Robot
 from ..trajectory import Trajectory
-from .common import Structure, bind_shaper, check_structure, params_of
+from .common import CHOICES, Structure, bind_shaper, check_structure, params_of
 from .identification import Identification, fit_closed_loop, identify
 from ._trial_log import TrialLog, log_header
 from .log import LearningResult, Trial
@@ -76,8 +76,6 @@ CONVERGED = 1e-2
 MAX_RETREATS = 2
 #: Default initial guess: this many times the nominal gains.
 OVERESTIMATE = 2.5
-#: The rules that choose the answer among the measured trials (``choose`` of :func:`learn`).
-CHOICES = ("joint", "total", "task")
 
 
 @dataclass(frozen=True)

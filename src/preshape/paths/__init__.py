@@ -17,12 +17,24 @@ consumes: ``q(s)``, ``q'(s)`` and ``q''(s)`` for ``s`` in ``[0, length]``, each 
 The paper's paths are in :mod:`preshape.presets`.
 """
 
-from .base import JointPath
-from .curves import Arc, Curve, Line, Polyline, Spline, ThreePointArc
-from .joint import JointSpline
-from .orientation import FixedOrientation, Orientation, SlerpOrientation
-from .planar import CHECK_SPACING, SINGULAR_TOL, CartesianPath
-from .tool import ToolPath
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_namespace
+
+# each name loads its module on first use: a planar path does not load the 3-D tool paths
+__getattr__, __dir__ = lazy_namespace(__name__, {
+    "base": ("JointPath",), "curves": ("Arc", "Curve", "Line", "Polyline", "Spline", "ThreePointArc"),
+    "joint": ("JointSpline",), "orientation": ("FixedOrientation", "Orientation", "SlerpOrientation"),
+    "planar": ("CHECK_SPACING", "SINGULAR_TOL", "CartesianPath"), "tool": ("ToolPath",),
+})
+
+if TYPE_CHECKING:
+    from .base import JointPath
+    from .curves import Arc, Curve, Line, Polyline, Spline, ThreePointArc
+    from .joint import JointSpline
+    from .orientation import FixedOrientation, Orientation, SlerpOrientation
+    from .planar import CHECK_SPACING, SINGULAR_TOL, CartesianPath
+    from .tool import ToolPath
 
 __all__ = ["Arc", "CHECK_SPACING", "CartesianPath", "Curve", "FixedOrientation", "JointPath",
            "JointSpline", "Line", "Orientation", "Polyline", "SINGULAR_TOL", "SlerpOrientation",

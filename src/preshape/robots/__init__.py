@@ -9,9 +9,20 @@
 The paper's arms are in :mod:`preshape.presets`.
 """
 
-from .base import Friction, JointLimits, Robot
-from .pinocchio_robot import PinocchioRobot
-from .planar import Link, ParallelogramLinks, PlanarArm
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_namespace
+
+# each name loads its module on first use: a planar arm does not load the rigid-body kernels
+__getattr__, __dir__ = lazy_namespace(__name__, {
+    "base": ("Friction", "JointLimits", "Robot"), "pinocchio_robot": ("PinocchioRobot",),
+    "planar": ("Link", "ParallelogramLinks", "PlanarArm"),
+})
+
+if TYPE_CHECKING:
+    from .base import Friction, JointLimits, Robot
+    from .pinocchio_robot import PinocchioRobot
+    from .planar import Link, ParallelogramLinks, PlanarArm
 
 __all__ = ["Friction", "JointLimits", "Link", "ParallelogramLinks", "PinocchioRobot",
            "PlanarArm", "Robot"]

@@ -9,11 +9,26 @@
 The format is documented in ``docs/scenario.md``.
 """
 
-from .builders import build_controller, build_friction, build_path, build_plant, build_robot
-from .fields import Fields
-from .inline import fell_back_joints, parse_controller, parse_friction
-from .learn import learn_scenario
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_namespace
+
+# load: imported now, as its module shares its name (importing the module would bind it)
 from .load import SECTIONS, Scenario, load
+
+# the other names load their module on first use: loading a scenario to plan does not load
+# the learning stack
+__getattr__, __dir__ = lazy_namespace(__name__, {
+    "builders": ("build_controller", "build_friction", "build_path", "build_plant", "build_robot"),
+    "fields": ("Fields",), "inline": ("fell_back_joints", "parse_controller", "parse_friction"),
+    "learn": ("learn_scenario",),
+})
+
+if TYPE_CHECKING:
+    from .builders import build_controller, build_friction, build_path, build_plant, build_robot
+    from .fields import Fields
+    from .inline import fell_back_joints, parse_controller, parse_friction
+    from .learn import learn_scenario
 
 __all__ = ["Fields", "SECTIONS", "Scenario", "build_controller", "build_friction", "build_path",
            "fell_back_joints",

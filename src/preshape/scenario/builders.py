@@ -10,27 +10,26 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
-
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from .. import controllers as C
-from ..learning.common import STRUCTURE_TYPES
-from ..learning.search import CHOICES
+from ..learning.common import CHOICES, STRUCTURE_TYPES
 from .. import paths, presets
 from ..exceptions import InputError, PathError, PreshapeError, ScenarioError
-from ..plants.command import CommandPlant
-from ..plants.mujoco_arm import planar_arm_from_mjcf
-from ..plants.mujoco_plant import MujocoPlant
 from ..plants.base import Plant
-from ..plants.simulated import MAX_SUBSTEPS, SimulatedPlant, Unmodeled
 from ..robots.base import Friction, JointLimits, Robot
-from ..robots.pinocchio_robot import PinocchioRobot
 from ..robots.planar import Link, PlanarArm
-from ..rotations import as_rotation, matrix_from_rotvec
 from .builtin import is_builtin, model_path
 from .fields import MAX_ABS, MAX_BUDGET, MAX_DELAY, MAX_DT, MAX_SETTLE, MIN_DT, Fields
+
+# The plants, the URDF/MJCF arms and rotations are imported by the builders that need them:
+# a scenario of a planar arm in simulation does not load MuJoCo's or Pinocchio's model code.
+if TYPE_CHECKING:
+    from ..plants.command import CommandPlant
+    from ..plants.mujoco_plant import MujocoPlant
+    from ..plants.simulated import SimulatedPlant
 
 
 def field_error(f: Fields, exc: PreshapeError, keys: tuple[str, ...], default: str,
@@ -144,11 +143,15 @@ def _robot_of_kind(f: Fields, kind: str) -> Robot:
         except InputError as exc:   # a derived inertia out of range: name the links
             raise ScenarioError(f"{f.source}: {f.name('link1')}, {f.name('link2')}: {exc}") from None
     if kind == "mjcf_planar":
+        from ..plants.mujoco_arm import planar_arm_from_mjcf
+
         model = _model_file(f)
         try:
             return planar_arm_from_mjcf(model)
         except InputError as exc:
             raise field_error(f, exc, (), "model", f"{Path(model).name}: ") from None
+    from ..robots.pinocchio_robot import PinocchioRobot
+
     file = _robot_file(f, ".urdf" if kind == "urdf" else ".xml")
     tool = f.str("tool_frame")
     build = PinocchioRobot.from_urdf if kind == "urdf" else PinocchioRobot.from_mjcf
@@ -340,6 +343,8 @@ def _tool_path(f: Fields, robot, kind: str):
 def _rotation(f: Fields, what: str):
     """One rotation of a table: ``quaternion = [w, x, y, z]``, ``rotvec = [...]`` (rad) or
     ``matrix = [[...], [...], [...]]`` (tool to world)."""
+    from ..rotations import as_rotation, matrix_from_rotvec
+
     given = [k for k in ("quaternion", "rotvec", "matrix") if f.has(k)]
     if len(given) != 1:
         f.fail(given[1] if len(given) > 1 else "quaternion",
@@ -525,6 +530,8 @@ def _settle(f: Fields, default: float) -> float:
 
 
 def _simulated_plant(f: Fields, robot, dt_default: float, construct: bool) -> SimulatedPlant:
+    from ..plants.simulated import MAX_SUBSTEPS, SimulatedPlant, Unmodeled
+
     n = robot.n_joints
     ctrl = build_controller(f.sub("controller", required=True), n, dt_default)
     dt = f.period("dt", getattr(ctrl, "dt", None) or dt_default)
@@ -553,6 +560,8 @@ def _simulated_plant(f: Fields, robot, dt_default: float, construct: bool) -> Si
 
 
 def _mujoco_plant(f: Fields, robot, dt_default: float, construct: bool) -> MujocoPlant | None:
+    from ..plants.mujoco_plant import MujocoPlant
+
     on_clip = f.str("on_clip", "warn", choices={"warn", "error", "ignore"})
     damping = f.str("damping", None, choices={"robot", "servo"}) if f.has("damping") else None
     model = _model_file(f)
@@ -568,6 +577,8 @@ def _mujoco_plant(f: Fields, robot, dt_default: float, construct: bool) -> Mujoc
 
 
 def _command_plant(f: Fields, robot, dt_default: float, construct: bool) -> CommandPlant | None:
+    from ..plants.command import CommandPlant
+
     cmd = f.get("command")
     if not isinstance(cmd, list) or not cmd or not all(isinstance(c, str) and c for c in cmd):
         f.fail("command", f"expected a non-empty list of non-empty strings (an argument list, no "

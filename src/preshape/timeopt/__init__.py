@@ -20,11 +20,26 @@ also callable directly), which returns a :class:`SmoothResult`; the second-order
 are in :mod:`preshape.timeopt._bangbang`.
 """
 
-from .dynamics import path_coefficients
-from .result import TimeOptimalResult
-from .smooth import SmoothResult, solve_smooth
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_namespace
+
+# solve: imported now, as its module shares its name (importing the module would bind it)
 from .solve import solve
-from .third_order import JointJerkLimit, JointTorqueRateLimit
+
+# the other names load their module on first use: a second-order plan does not load the
+# smooth solver
+__getattr__, __dir__ = lazy_namespace(__name__, {
+    "dynamics": ("path_coefficients",), "result": ("TimeOptimalResult",),
+    "smooth": ("SmoothResult", "solve_smooth"),
+    "third_order": ("JointJerkLimit", "JointTorqueRateLimit"),
+})
+
+if TYPE_CHECKING:
+    from .dynamics import path_coefficients
+    from .result import TimeOptimalResult
+    from .smooth import SmoothResult, solve_smooth
+    from .third_order import JointJerkLimit, JointTorqueRateLimit
 
 __all__ = ["JointJerkLimit", "JointTorqueRateLimit", "SmoothResult", "TimeOptimalResult",
            "path_coefficients", "solve", "solve_smooth"]

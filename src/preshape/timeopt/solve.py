@@ -170,7 +170,6 @@ from ..robots.base import Robot
 from ._bangbang import solve_bang_bang
 from .constraints import Constraint
 from .result import TimeOptimalResult
-from .smooth import solve_smooth
 from .third_order import ThirdOrderConstraint
 
 __all__ = ["solve"]
@@ -254,6 +253,8 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000,
     given = list(constraints or ())
     if torque_rate is not None or jerk is not None or any(
             isinstance(c, ThirdOrderConstraint) for c in given):
+        from .smooth import solve_smooth   # here: a second-order plan does not load it
+
         return solve_smooth(robot, path, n_grid=n_grid, constraints=given,
                             torque_rate=torque_rate, jerk=jerk, tau_min=tau_min,
                             tau_max=tau_max, qd_max=qd_max, qdd_max=qdd_max,
