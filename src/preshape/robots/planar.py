@@ -329,8 +329,10 @@ class PlanarArm(Robot):
         ok : bool
             False when a point is out of reach (the caller then takes the validating route).
         """
-        return _path_kinematics_kernel(p, dp, ddp, s, s_ref, q_ref, float(elbow),
-                                       self.coords == "absolute", self.l1, self.l2)
+        # the reference by numpy, outside the kernel: numba compiles np.interp in 1.5 s
+        ref = np.stack([np.interp(s, s_ref, q_ref[:, j]) for j in range(2)], axis=1)
+        return _path_kinematics_kernel(p, dp, ddp, ref, float(elbow), self.coords == "absolute",
+                                       self.l1, self.l2)
 
     # ------------------------------------------------------------ kinematics
     def _abs(self, q):
@@ -448,8 +450,9 @@ def _path_dynamics_kernel(q, dq, ddq, absolute, J1, J2, R, G1, G2):
 
 
 @njit(cache=True)
-def _path_kinematics_kernel(p, dp, ddp, s, s_ref, q_ref, elbow, absolute, l1, l2):
-    """``(q, dq, ddq, ok)`` of :meth:`PlanarArm.path_kinematics`."""
+def _path_kinematics_kernel(p, dp, ddp, ref, elbow, absolute, l1, l2):
+    """``(q, dq, ddq, ok)`` of :meth:`PlanarArm.path_kinematics`; ``ref`` (n, 2): the
+    reference joint positions at the points."""
     n = p.shape[0]
     q = np.empty((n, 2))
     dq = np.empty((n, 2))
@@ -492,13 +495,11 @@ def _path_kinematics_kernel(p, dp, ddp, s, s_ref, q_ref, elbow, absolute, l1, l2
                 dm = np.pi
             corr += dm - d
         a1[i] += corr
-    ref0 = np.interp(s, s_ref, q_ref[:, 0])
-    ref1 = np.interp(s, s_ref, q_ref[:, 1])
     for i in range(n):
         q0 = a1[i]
         q1 = rel[i] if not absolute else a1[i] + rel[i]
-        q0 = q0 + two_pi * np.round((ref0[i] - q0) / two_pi)
-        q1 = q1 + two_pi * np.round((ref1[i] - q1) / two_pi)
+        q0 = q0 + two_pi * np.round((ref[i, 0] - q0) / two_pi)
+        q1 = q1 + two_pi * np.round((ref[i, 1] - q1) / two_pi)
         q[i, 0] = q0
         q[i, 1] = q1
         c1 = l1 * ca[i, 0]

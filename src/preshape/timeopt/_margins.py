@@ -76,6 +76,19 @@ def _chords(f, H):
 
 
 @njit(cache=True)
+def _raise_to(a, b):
+    """``np.maximum(a, b)`` into ``a`` (2-D, same shape), NaN winning as there: a loop, as
+    numba compiles an array ufunc of two 2-D arrays in about a second."""
+    if a.shape[0] != b.shape[0] or a.shape[1] != b.shape[1]:
+        raise ValueError("_raise_to: arrays of different shapes")
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not (a[i, j] >= b[i, j] or a[i, j] != a[i, j]):
+                a[i, j] = b[i, j]
+    return a
+
+
+@njit(cache=True)
 def margin_kernel(x, u0, u1, xcap, H, A, B, Cg, V, U, L, azero, safety, prior, dA, dB, dC, dV):
     """Safety margin per point (N+1, n), N·m: ``safety`` times the bound on the distance
     of the in-segment torque from its chord, maximized over the adjacent segments.
@@ -90,10 +103,10 @@ def margin_kernel(x, u0, u1, xcap, H, A, B, Cg, V, U, L, azero, safety, prior, d
     N = N1 - 1
     out = np.zeros((N1, n))
     ub = np.zeros(N1)
-    eA = np.maximum(_chords(A, H), dA)
-    eB = np.maximum(_chords(B, H), dB)
-    eC = np.maximum(_chords(Cg, H), dC)
-    eV = np.maximum(_chords(V, H), dV)
+    eA = _raise_to(_chords(A, H), dA)
+    eB = _raise_to(_chords(B, H), dB)
+    eC = _raise_to(_chords(Cg, H), dC)
+    eV = _raise_to(_chords(V, H), dV)
     if prior:
         for i in range(N1):
             xc = min(xcap[i], BIG)

@@ -35,13 +35,15 @@ def _feasible(P, Q, R, m, z, tol):
     return True
 
 
-@njit(cache=True, inline="always")
-def extreme_z(P, Q, R, m, zlo, zhi, tol, want_max, C, W):
+def _extreme_z(P, Q, R, m, zlo, zhi, tol, want_max, C, W):
     """Largest (``want_max``) or smallest feasible ``z`` in ``[zlo, zhi]``.
 
     ``C``, ``W``: scratch arrays of length >= 2 m + 2 (candidates and their rows).
     Returns ``(z, row)``: ``z = -1`` if nothing is feasible; ``row`` is the constraint
     whose root ``z`` is (-1 for an end of the interval).
+
+    The callers pass ``want_max`` as a run-time ``np.bool_``: a literal ``True`` or
+    ``False`` would compile one more copy of it, and of :func:`_x_extreme`, per value.
     """
     # rows without a linear term are bounds on w = z²: intersect them first
     rlo = -1
@@ -122,6 +124,14 @@ def extreme_z(P, Q, R, m, zlo, zhi, tol, want_max, C, W):
         W[best] = W[nc]
     return -1.0, -1
 
+
+#: :func:`_extreme_z` compiled once and called by :func:`_x_extreme` and :func:`mvc_kernel`,
+#: and inlined into the hot :func:`_y_extreme` (the bisections' feasibility test), the one
+#: place where the call's overhead shows in the solve time (about 10 % at N = 8000): each
+#: inlined copy costs about a second more of compilation on first use (a cold first plan
+#: compiles every kernel it calls).
+extreme_z = njit(cache=True)(_extreme_z)
+extreme_z_inlined = njit(cache=True, inline="always")(_extreme_z)
 
 NCOEF = 5  # row coefficients: x, y, sqrt(x), sqrt(y), constant
 _STORE_MAX = 4_000_000  # most numbers the backward pass stores for the forward one
@@ -302,7 +312,7 @@ def _y_extreme(x, ylo, yhi, G, m, tol, want_max, P, Q, R, C, W):
     k = _rows_given_x(x, G, m, tol, P, Q, R)
     if k < 0:
         return -1.0
-    z, row = extreme_z(P, Q, R, k, np.sqrt(max(ylo, 0.0)), np.sqrt(max(yhi, 0.0)), tol,
+    z, row = extreme_z_inlined(P, Q, R, k, np.sqrt(max(ylo, 0.0)), np.sqrt(max(yhi, 0.0)), tol,
                        want_max, C, W)
     return -1.0 if z < 0.0 else z * z
 
@@ -339,7 +349,7 @@ def mvc_kernel(A, B, V, U, L, S, vcap, azero, tol):
     W = np.empty(2 * mmax + 2, dtype=np.int64)
     out = np.empty(N1)
     for i in range(N1):
-        m = 0
+        m = np.int64(0)   # not the literal 0: extreme_z would be compiled for it too
         for j in range(n):
             aj = A[i, j]
             sj = S[j]
@@ -375,14 +385,14 @@ def mvc_kernel(A, B, V, U, L, S, vcap, azero, tol):
                 R[m] = w * (T / aj - Sk / ak)
                 m += 1
         zhi = np.sqrt(min(vcap[i], BIG))
-        z, row = extreme_z(P, Q, R, m, 0.0, zhi, tol, True, C, W)
+        z, row = extreme_z(P, Q, R, m, 0.0, zhi, tol, np.bool_(True), C, W)
         out[i] = -1.0 if z < 0.0 else z * z
     return out
 
 
 @njit(cache=True)
 def _exists_y(x, ylo, yhi, G, m, tol, P, Q, R, C, W):
-    return _y_extreme(x, ylo, yhi, G, m, tol, True, P, Q, R, C, W) >= 0.0
+    return _y_extreme(x, ylo, yhi, G, m, tol, np.bool_(True), P, Q, R, C, W) >= 0.0
 
 
 @njit(cache=True)
@@ -513,7 +523,7 @@ def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol):
         cap = xcap[i]
         ok_here = _static_ok(U, L, S, i, tol)
         # ---- upper end: decelerate as hard as possible onto hi_{i+1}
-        x1, dgdy = _x_extreme(yhi, 0.0, cap, G, m, tol, True, P, Q, R, D, C, W)
+        x1, dgdy = _x_extreme(yhi, 0.0, cap, G, m, tol, np.bool_(True), P, Q, R, D, C, W)
         if x1 >= 0.0 and (x1 >= cap * (1.0 - 1e-10) or dgdy <= 0.0):
             h = x1
         else:
@@ -548,7 +558,7 @@ def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol):
                 if xa < 0.0:
                     for t in range(0, 17):
                         yy = ylo + (yhi - ylo) * t / 16.0
-                        xa, dgdy = _x_extreme(yy, 0.0, cap, G, m, tol, True, P, Q, R, D, C, W)
+                        xa, dgdy = _x_extreme(yy, 0.0, cap, G, m, tol, np.bool_(True), P, Q, R, D, C, W)
                         if xa >= 0.0:
                             break
                 if xa < 0.0:
@@ -562,7 +572,7 @@ def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol):
         elif _exists_y(0.0, ylo, yhi, G, m, tol, P, Q, R, C, W):
             lo[i] = 0.0
         else:
-            x3, dgdy = _x_extreme(ylo, 0.0, h, G, m, tol, False, P, Q, R, D, C, W)
+            x3, dgdy = _x_extreme(ylo, 0.0, h, G, m, tol, np.bool_(False), P, Q, R, D, C, W)
             if x3 < 0.0:
                 x3 = h
             dx = 1e-9 * (1.0 + x3)
@@ -601,10 +611,11 @@ def forward_kernel(A, B, V, U, L, S, azero, cst, lo, hi, x_start, H, tol, GS, MS
             m = MS[i]
         else:
             m = seg_rows(i, A, B, V, U, L, S, azero, H[i], cst, G, HB, LB)
-        y = _y_extreme(x[i], lo[i + 1], hi[i + 1], G, m, tol, True, P, Q, R, C, W)
+        y = _y_extreme(x[i], lo[i + 1], hi[i + 1], G, m, tol, np.bool_(True), P, Q, R, C, W)
         if y < 0.0:
             # numerical slack: retry with a looser tolerance before giving up
-            y = _y_extreme(x[i], lo[i + 1], hi[i + 1], G, m, 100.0 * tol, True, P, Q, R, C, W)
+            y = _y_extreme(x[i], lo[i + 1], hi[i + 1], G, m, 100.0 * tol, np.bool_(True), P, Q, R, C,
+                           W)
             if y < 0.0:
                 return x, i
         x[i + 1] = y
