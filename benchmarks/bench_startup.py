@@ -7,15 +7,23 @@ as a user types it after ``pip install preshape``:
   folder), so every kernel the plan touches is compiled; the one line the CLI prints when
   it compiles (``preshape.warmup.compile_notice``) is checked and reported;
 * warm: the same command again with that cache filled (the best and the median of
-  ``--repeat`` runs; the machine is shared, the best is the least disturbed).
+  ``--repeat`` runs; the machine is shared, the best is the least disturbed);
+* warm with bytecode (``warm_plan_bytecode_s``): the same, with Python's bytecode of every
+  module compiled once (into a temporary ``PYTHONPYCACHEPREFIX``), as an installed wheel
+  has it. The warm figure above is taken in the caller's environment: where that sets
+  ``PYTHONDONTWRITEBYTECODE`` and the checkout has no ``__pycache__`` of its modules
+  (``bytecode_written`` false), every process compiles preshape's 55 modules from source
+  first (0.1-0.2 s).
 
 Also measured, each in fresh processes: the interpreter alone (``python -c pass``), the
 CLI's imports (``import preshape.cli, preshape.scenario``), numba's own floor
 (``numba_floor_s``: import numpy and numba and call one trivial cached kernel, warm; the
-first call loads numba's typing registries, which import ``scipy.linalg``: no warm plan
-can be faster), and the CPU time (user + system) of the cold and warm plans, which other
-processes on the machine disturb less than the wall time. ``compile_s`` is cold minus warm
-CPU time: what numba's compilation costs.
+first call loads numba's typing and lowering registries, and one of them,
+``numba.np.arraymath``, imports ``scipy.linalg`` at its import to see whether BLAS is there,
+whatever the kernels use: numba 0.68 with scipy 1.17, about 0.2 s for the registries and
+0.2 s for scipy.linalg; no warm plan can be faster), and the CPU time (user + system) of
+the cold and warm plans, which other processes on the machine disturb less than the wall
+time. ``compile_s`` is cold minus warm CPU time: what numba's compilation costs.
 
 Goals (issue 12): cold <= 10 s, warm <= 1.0 s.
 
@@ -100,6 +108,10 @@ def main() -> int:
         warm_s, warm_med, warm_cpu = best_of(args.repeat, plan, env)
         _, _, again = timed(plan, env)
         n_cached = sum(1 for _ in cache.rglob("*.nbi"))
+        env_pyc = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env_pyc["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
+        timed(plan, env_pyc)                             # writes the bytecode
+        pyc_s, pyc_med, pyc_cpu = best_of(args.repeat, plan, env_pyc)
 
     out = {
         "scenario": SCENARIO,
@@ -110,6 +122,10 @@ def main() -> int:
         "cold_plan_cpu_s": round(cold_cpu, 3),
         "warm_plan_cpu_s": round(warm_cpu, 3),
         "compile_s": round(cold_cpu - warm_cpu, 3),
+        "warm_plan_bytecode_s": round(pyc_s, 3),
+        "warm_plan_bytecode_median_s": round(pyc_med, 3),
+        "warm_plan_bytecode_cpu_s": round(pyc_cpu, 3),
+        "bytecode_written": not env.get("PYTHONDONTWRITEBYTECODE"),
         "python_startup_s": round(python_s, 3),
         "import_s": round(import_s, 3),
         "import_median_s": round(import_med, 3),
@@ -123,11 +139,13 @@ def main() -> int:
         "goal_warm_s": GOAL_WARM_S,
         "cold_goal_met": cold_s <= GOAL_COLD_S,
         "warm_goal_met": warm_s <= GOAL_WARM_S,
+        "warm_bytecode_goal_met": pyc_s <= GOAL_WARM_S,
     }
     print(f"cold plan {cold_s:.2f} s (CPU {cold_cpu:.2f} s; goal {GOAL_COLD_S:g} s), warm plan best "
           f"{warm_s:.2f} s, median {warm_med:.2f} s (CPU {warm_cpu:.2f} s; goal {GOAL_WARM_S:g} s); "
           f"python {python_s:.2f} s, imports {import_s:.2f} s, numba floor {floor_s:.2f} s "
           f"(CPU {floor_cpu:.2f} s); {n_cached} kernels cached")
+    print(f"warm plan with bytecode best {pyc_s:.2f} s, median {pyc_med:.2f} s (CPU {pyc_cpu:.2f} s)")
     print(f"cold stderr notice: {notices[0] if notices else '(none)'}")
     print(json.dumps(out))
     return 0

@@ -498,8 +498,9 @@ def _path_kinematics_kernel(p, dp, ddp, ref, elbow, absolute, l1, l2):
     for i in range(n):
         q0 = a1[i]
         q1 = rel[i] if not absolute else a1[i] + rel[i]
-        q0 = q0 + two_pi * np.round((ref[i, 0] - q0) / two_pi)
-        q1 = q1 + two_pi * np.round((ref[i, 1] - q1) / two_pi)
+        # np.rint: np.round's rounding, without compiling its ndigits branch (0.4 s)
+        q0 = q0 + two_pi * np.rint((ref[i, 0] - q0) / two_pi)
+        q1 = q1 + two_pi * np.rint((ref[i, 1] - q1) / two_pi)
         q[i, 0] = q0
         q[i, 1] = q1
         c1 = l1 * ca[i, 0]
