@@ -26,7 +26,9 @@ Last line: JSON with ``duration_ratio_vs_bangbang_dda``, ``max_rate_violation_re
 ``max_jerk_violation_rel``, ``solve_ms_6dof_n1000`` (``solve_cpu_ms_6dof_n1000``,
 ``bangbang_ms_6dof_n1000``, ``load_average_1min`` beside it), ``ruckig_path_deviation_mm``,
 ``ruckig_duration_s``, ``ours_duration_s``, ``ours_path_deviation_mm``,
-``adept_streamed_ratio_smooth``, ``dda_opt_fric_smooth_ratio``.
+``adept_streamed_ratio_smooth``, ``dda_opt_fric_smooth_ratio`` (the paper's cascade model)
+and ``dda_opt_fric_smooth_ratio_delay_modelled`` (its one-sample computation delay in the
+inverse too; ``dda_opt_fric_bangbang_ratio_delay_modelled`` beside it).
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ from preshape import metrics, presets  # noqa: E402
 from preshape.controllers import PD, DDACascade  # noqa: E402
 from preshape.demo.paper import PAPER_INITIAL  # noqa: E402
 from preshape.demo.run import smooth_rate  # noqa: E402
-from preshape.learning import learn  # noqa: E402
+from preshape.learning import LearnOptions, learn  # noqa: E402
 from preshape.paths import ToolPath  # noqa: E402
 from preshape.paths.curves import Line  # noqa: E402
 from preshape.plants import SimulatedPlant  # noqa: E402
@@ -129,12 +131,12 @@ def _toppra_ruckig(robot, path, jerk):
 
 
 def _learned_ratio(plant, plan_traj, robot, path, template, *, initial, friction=None, counts=None,
-                   choose=None):
+                   choose=None, preshape_kw=None):
     base = plant.run(plan_traj)
     kw = {} if choose is None else {"robot": robot, "choose": choose}
     res = learn(plant, plan_traj, template, initial=initial, budget=BUDGET, friction=friction,
-                baseline=base, **kw)
-    run = plant.run(res.reference(plan_traj, friction=friction))
+                baseline=base, options=LearnOptions(preshape_kw=preshape_kw), **kw)
+    run = plant.run(res.reference(plan_traj, friction=friction, preshape_kw=preshape_kw))
     m0 = metrics.evaluate(base, plan_traj, robot=robot, path=path, counts_per_rev=counts)
     m1 = metrics.evaluate(run, plan_traj, robot=robot, path=path, counts_per_rev=counts)
     return m0, m1
@@ -197,6 +199,19 @@ def main() -> int:
     out["dda_opt_fric_smooth_ratio"] = m1.mean_tracking_mm / m0.mean_tracking_mm
     print(f"DDA smooth plan: NO PS mean tracking {m0.mean_tracking_mm:.3f} mm, OPT/FRIC "
           f"{m1.mean_tracking_mm:.4f} mm (ratio {out['dda_opt_fric_smooth_ratio']:.4f}; budget {BUDGET})")
+    # the simulated DDA's one-sample computation delay (presets.DDA_DELAY), which the paper's
+    # cascade model leaves out, modelled in the inverse (preshape(..., delay=)): with it the
+    # smooth plan's switches matter; beside it the bang-bang plan's OPT/FRIC the same way
+    delay_kw = {"delay": presets.DDA_DELAY}
+    for key, traj in (("dda_opt_fric_smooth_ratio_delay_modelled", sm.trajectory(1e-4)),
+                      ("dda_opt_fric_bangbang_ratio_delay_modelled", bang.trajectory(1e-4))):
+        d0, d1 = _learned_ratio(plant, traj, robot, path, template, initial=PAPER_INITIAL,
+                                friction=presets.dda_friction(), counts=presets.DDA_COUNTS_PER_REV,
+                                preshape_kw=delay_kw)
+        out[key] = d1.mean_tracking_mm / d0.mean_tracking_mm
+    print(f"  with the loop's one-sample delay modelled: OPT/FRIC ratio "
+          f"{out['dda_opt_fric_smooth_ratio_delay_modelled']:.4f} (smooth plan), "
+          f"{out['dda_opt_fric_bangbang_ratio_delay_modelled']:.4f} (bang-bang plan)")
     adept, apath = presets.adept_one(), presets.adept_path()
     ab = solve(adept, apath, n_grid=N, friction=False)
     # the AdeptOne's drive is unknown: the same rule, a tenth of its torque limits per

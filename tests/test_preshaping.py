@@ -512,3 +512,67 @@ def test_a_reference_too_long_for_its_period_is_refused_before_allocation():
     desired = Trajectory(t=t, q=z, qd=z, qdd=z, tau=z)
     with pytest.raises(InputError, match=r"desired: 1e\+07 s .* more than the 2,000,000"):
         preshape(desired, PD([100.0], [10.0], dt=1e-3))
+
+
+# ------------------------------------------- a digital law's computation delay
+@pytest.mark.parametrize("delay", [1, 3])
+@pytest.mark.parametrize("ctrl", [
+    PD([400.0], [20.0], dt=1e-3),
+    PID([400.0], [900.0], [20.0], dt=1e-3),
+    DDACascade(kp=[0.035], kv=[5e-4], kdc=[1.0], kva=[1.0], kt=[6.0], kfb=[0.398]),
+], ids=lambda c: type(c).__name__)
+def test_delayed_law_outputs_the_torque_of_a_later_sample(ctrl, delay):
+    """With ``delay = d`` the law at t_k yields what the robot needs at t_{k+d}."""
+    d = linear_joint_desired()
+    ref = preshape(d, ctrl, delay=delay)
+    u = ref.u[:, 0]
+    out = _law_residual(ctrl, ref) + u          # the law's output at each sample
+    want = u[delay:]                             # the torque needed d samples later
+    if isinstance(ctrl, DDACascade):   # its velocity loop acts on the applied interval's speed
+        xm = np.r_[np.diff(ref.desired.q[:, 0]) / ctrl.dt, 0.0]
+        want = want + ctrl.kt[0] * ctrl.kva[0] * ctrl.kfb[0] * (xm[delay:] - xm[:-delay])
+    assert np.max(np.abs(out[:-delay] - want)) < 1e-9 * np.max(np.abs(u))
+    assert ref.trajectory.meta["delay"] == delay
+
+
+@pytest.mark.parametrize("ctrl", [
+    PD([2190.0, 780.0], [31.0, 4.7], dt=1e-3),
+    DDACascade.paper(),
+], ids=["pd", "dda"])
+def test_a_delayed_plant_is_tracked_when_the_delay_is_modelled(ctrl):
+    """On the DDA arm with a two-sample computation delay (``Unmodeled.delay``), the
+    delay-aware inverse tracks far better than the inverse that ignores it."""
+    from preshape.plants import simulated
+    from preshape.presets import dda
+
+    robot = dda()
+    # a quintic rest-to-rest motion: no torque at the start, when the delayed loop can apply
+    # none (the first two samples are out of any reference's reach)
+    T = 1e-3
+    t = (T / 10) * np.arange(6001)
+    tau_ = t / t[-1]
+    dist = np.array([0.9, -1.1])
+    q = np.array([0.3, 1.9]) + np.outer(10 * tau_**3 - 15 * tau_**4 + 6 * tau_**5, dist)
+    qd = np.outer((30 * tau_**2 - 60 * tau_**3 + 30 * tau_**4) / t[-1], dist)
+    qdd = np.outer((60 * tau_ - 180 * tau_**2 + 120 * tau_**3) / t[-1] ** 2, dist)
+    desired = Trajectory(t, q, qd, qdd, robot.inverse_dynamics(q, qd, qdd, friction=False))
+    plant = simulated.SimulatedPlant(robot, ctrl, settle=0.3, q0=desired.q[0], record="true",
+                                     unmodeled=simulated.Unmodeled(delay=2))
+    refs = [preshape(desired, ctrl, robot=robot, delay=k).trajectory for k in (0, 2)]
+    r_no, r_blind, r_aware = plant.run_batch([desired.resample(ctrl.dt), *refs])
+    n = refs[0].n_samples
+    e_no, e_blind, e_aware = (_tip_tracking_error(robot, desired, r)[:n].mean()
+                              for r in (r_no, r_blind, r_aware))
+    assert e_blind < 0.5 * e_no            # the delay-blind inverse still helps
+    assert e_aware < 0.05 * e_blind        # the delay-aware one removes most of the rest
+
+
+def test_delay_is_refused_where_it_has_no_meaning():
+    d = linear_joint_desired()
+    with pytest.raises(InputError, match="delay: 1 samples given for a continuous controller"):
+        preshape(d, PD([400.0], [20.0]), dt=1e-3, delay=1)
+    with pytest.raises(InputError, match="PositionServo"):
+        preshape(d, PositionServo([400.0], [20.0], dt=1e-3), delay=1)
+    for bad in (-1, 1.5, True, "1"):
+        with pytest.raises(InputError, match="delay: expected a whole number"):
+            preshape(d, PD([400.0], [20.0], dt=1e-3), delay=bad)

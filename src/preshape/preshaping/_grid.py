@@ -203,3 +203,25 @@ def grid_inputs(desired: Trajectory, T: float, hold: str, tail: float, friction,
             du = du + np.vstack([np.diff(fr, axis=0), np.zeros((1, nj))])
     return {"t": t, "T": T, "hold": hold, "u": u, "du": du, "x": x, "xd": xd, "xm": xm,
             "xdd": xdd, "xbar": xbar}
+
+
+#: Largest computation delay preshaping models, controller samples.
+MAX_DELAY = 1000
+
+
+def ahead(inp: dict, delay: int) -> dict:
+    """The inverse's inputs for a law whose output is applied ``delay`` samples late.
+
+    The law at ``t_k`` must produce what the robot needs at ``t_{k+delay}``: the nominal
+    torque ``u``, its ramp ``du`` and the interval-mean velocity ``xm`` (a cascade's
+    velocity loop acts on the applied sample) are taken ``delay`` samples later, the last
+    one held past the end of the grid (the rest torque after the tail). ``delay = 0``
+    returns ``inp`` itself.
+    """
+    if not delay:
+        return inp
+    out = dict(inp)
+    for key in ("u", "du", "xm"):
+        v = inp[key]
+        out[key] = np.concatenate([v[delay:], np.repeat(v[-1:], min(delay, len(v)), axis=0)])[:len(v)]
+    return out

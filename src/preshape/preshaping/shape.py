@@ -45,7 +45,7 @@ from ..controllers.linear import PD, PID, DDACascade, PositionServo, TransferFun
 from ..exceptions import InputError
 from ..robots.base import Friction, JointLimits, Robot
 from ..trajectory import Trajectory
-from ._grid import ends_at_rest, grid_inputs, grid_period, rest_torque
+from ._grid import MAX_DELAY, ahead, ends_at_rest, grid_inputs, grid_period, rest_torque
 from ._inverse import auto_tail, check_invertible, controller_polynomials, invert_joint
 from ._safety import check_limits, check_settled, safety_report
 from .reference import Reference
@@ -65,7 +65,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
              friction: Friction | None = None, robot: Robot | None = None,
              limits: JointLimits | None = None,
              accept_range: ArrayLike | None = None, allow_out_of_limits: bool = False,
-             tail: float | None = None, oversample: int = 10) -> Reference:
+             tail: float | None = None, oversample: int = 10, delay: int = 0) -> Reference:
     """Preshape a desired trajectory for a controller model (Shiller & Chang 1995, eq. 9, 31-36).
 
     Parameters
@@ -107,6 +107,16 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
         ``2 T`` for a ``"backward"`` servo, whose last sample must see the robot at rest).
     oversample : int
         Samples per grid period taken from a ``desired`` given as a result object.
+    delay : int
+        The digital controller's computation delay, in its samples: the law's output
+        computed at ``t_k`` is applied from ``t_{k+delay}`` (a host loop that reads the
+        encoder, computes and writes the D/A in one period has ``delay = 1``; the plant
+        side is :class:`~preshape.plants.Unmodeled` ``delay``). The inverse then asks the
+        law at ``t_k`` for the output needed at ``t_{k+delay}``: the nominal torque (and a
+        cascade's velocity term) of that later sample, the held last one past the end.
+        Exact for the delay it is given; the first ``delay`` samples of the motion are
+        out of the reference's reach. PD, PID, DDACascade and discrete TransferFunction
+        only.
 
     Returns
     -------
@@ -143,6 +153,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
 
     desired = _as_trajectory(desired, controller, dt, oversample)
     nj = _check_arguments(desired, controller, hold, friction)
+    _check_delay(delay, controller)
     T = grid_period(desired, controller, dt)
     polys = [controller_polynomials(controller, j, T) for j in range(nj)]
     for j, p in enumerate(polys):
@@ -154,17 +165,19 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
     elif not (np.isfinite(tail) and tail >= 0):
         raise InputError(f"tail: expected a duration >= 0 s, got {tail}")
     inp = grid_inputs(desired, T, hold, tail, friction, robot)
+    law_inputs = ahead(inp, int(delay))
     z = np.empty_like(inp["x"])
     zd = np.empty_like(z)
     how = []
     for j in range(nj):
-        z[:, j], zd[:, j], note = invert_joint(controller, polys[j], inp, j)
+        z[:, j], zd[:, j], note = invert_joint(controller, polys[j], law_inputs, j)
         how.append(note)
     y = inp["x"] + z
     yd = inp["xd"] + zd
     t = inp["t"]
     meta = {"kind": "preshaped reference", "controller": type(controller).__name__,
             "dt": T, "hold": hold, "t_desired_end": float(desired.t[-1]),
+            **({"delay": int(delay)} if delay else {}),
             # the robot rests at x_d(0) under the reference x_d(0) before the run: the
             # inverses start from zero state (e_{-1} = 0, controllers.linear). Under gravity
             # the rest reference would need its own correction, which is not modelled here.
@@ -192,6 +205,18 @@ def _as_trajectory(desired, controller, dt, oversample) -> Trajectory:
     if not isinstance(desired, Trajectory):
         raise InputError(f"desired: expected a Trajectory, got {type(desired).__name__}")
     return desired
+
+
+def _check_delay(delay, controller) -> None:
+    """``delay`` is a whole number of samples >= 0, for a law that has samples."""
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise InputError(f"delay: expected a whole number of controller samples >= 0, got {delay!r}")
+    if delay and (controller.dt is None or isinstance(controller, PositionServo)):
+        kind = "a continuous controller" if controller.dt is None else "a PositionServo"
+        raise InputError(f"delay: {delay} samples given for {kind}; a computation delay is "
+                         "modelled for the digital PD, PID, DDACascade and TransferFunction laws")
+    if delay > MAX_DELAY:
+        raise InputError(f"delay: {delay} samples, more than {MAX_DELAY} (MAX_DELAY)")
 
 
 def _check_arguments(desired: Trajectory, controller, hold: str, friction) -> int:
