@@ -3,8 +3,9 @@
 Plant: the shipped UR5e-class arm in MuJoCo (``preshape/data/ur5e.xml``: position servos
 kp 2000 / 500 N·m/rad, kv 400 / 100 N·m·s/rad, ``implicitfast``, 2 ms), scenario
 ``examples/scenarios/ur5e_line.toml``: the flange along a 0.35 m line with its orientation
-fixed, time-optimal at the arm's rated joint speeds (pi rad/s) and 40 % of the actuators'
-force range, sampled at 0.2 ms.
+fixed, time-optimal at 40 % of the actuators' force range with the servo's reference
+within 95 % of the rated joint speeds (pi rad/s; ``reference_speed_fraction``), sampled at
+0.2 ms.
 
 Learning: ``preshape.learning.learn`` with a ``PositionServo`` structure whose law is the
 plant's (``feedback="forward"``, from the integrator: structure, not gains), starting from

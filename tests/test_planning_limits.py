@@ -110,3 +110,35 @@ def test_defaults_keep_the_preshaped_run_within_the_hardware(name):
     full = solve(sc.robot, sc.path, n_grid=sc.n_grid, friction=sc.plan_friction,
                  constraints=[JointTorqueLimit(fraction=1.0), JointVelocityLimit(fraction=1.0)])
     assert applied(full) > 1.0
+
+
+@pytest.mark.parametrize("name", ["ur5e_line", "ur5e_arc"])
+def test_servo_scenarios_plan_a_reference_within_the_rated_speed(name):
+    """The UR5e scenarios' reference_speed_fraction: the reference their position servo
+    needs stays within the rated joint speeds (no --allow-out-of-limits); their plain
+    time-optimal plan needs one far faster (the limit is needed)."""
+    pytest.importorskip("pinocchio")
+    from preshape.exceptions import LimitError
+    from preshape.timeopt import solve
+    from preshape.timeopt.third_order import ServoReferenceSpeedLimit
+
+    sc = scenario.load(SCEN / f"{name}.toml")
+    assert ServoReferenceSpeedLimit in _kinds(sc)
+    ctrl = sc.controller_model()
+    ref = preshape(sc.desired(), ctrl, robot=sc.robot)      # raises beyond the hardware limits
+    assert np.max(np.abs(ref.trajectory.qd) / sc.robot.limits.qd_max) < 1.0
+    plain = [c for c in sc.plan_limits if not isinstance(c, ServoReferenceSpeedLimit)]
+    bang = solve(sc.robot, sc.path, n_grid=sc.n_grid, friction=sc.plan_friction, constraints=plain)
+    with pytest.raises(LimitError, match="reference velocity"):
+        preshape(bang.trajectory(sc.dt), ctrl, robot=sc.robot)
+
+
+@pytest.mark.parametrize("lines, words", [
+    ("reference_speed_fraction = 1.5", "fraction in (0, 1]"),
+    ("reference_speed_fraction = 0.9", "needs a [preshape] controller of type 'servo'"),
+])
+def test_reference_speed_fraction_needs_a_servo_and_a_fraction(tmp_path, lines, words):
+    with pytest.raises(ScenarioError) as err:
+        _load(tmp_path, lines)
+    msg = str(err.value)
+    assert "plan.reference_speed_fraction" in msg and words in msg and "\n" not in msg

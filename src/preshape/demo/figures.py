@@ -146,16 +146,21 @@ def fig_torques(desired: Trajectory, run: Trajectory, title: str, limit: float |
         ax.plot(desired.t, desired.tau[:, j], "k-", lw=1.5, label="nominal $u_d$")
         if run.tau is not None:
             ax.plot(run.t, run.tau[:, j], lw=0.8, label="actual (torque monitor)")
-        if limit is not None:
-            for v in (-limit, limit):
-                ax.axhline(v, color="r", ls=":", lw=0.8)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("torque [N·m]")
-        ax.set_title(f"Torque {j + 1}")
-        if j == 0:
-            ax.legend(fontsize=8)
+        _torque_axes(ax, j, limit)
     fig.suptitle(title)
     return fig
+
+
+def _torque_axes(ax, j: int, limit: float | None) -> None:
+    """Joint ``j``'s torque panel: the limit's dotted lines, labels, title, legend on the first."""
+    if limit is not None:
+        for v in (-limit, limit):
+            ax.axhline(v, color="r", ls=":", lw=0.8)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("torque [N·m]")
+    ax.set_title(f"Torque {j + 1}")
+    if j == 0:
+        ax.legend(fontsize=8)
 
 
 def fig_plan_torques(plans: dict, title: str, limit: float | None = None) -> Figure:
@@ -183,14 +188,7 @@ def fig_plan_torques(plans: dict, title: str, limit: float | None = None) -> Fig
             if tr.tau is None:
                 raise InputError(f"plans[{label!r}]: fig_plan_torques needs the nominal torques tau")
             ax.plot(tr.t, tr.tau[:, j], lw=1.2, label=label)
-        if limit is not None:
-            for v in (-limit, limit):
-                ax.axhline(v, color="r", ls=":", lw=0.8)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("torque [N·m]")
-        ax.set_title(f"Torque {j + 1}")
-        if j == 0:
-            ax.legend(fontsize=8)
+        _torque_axes(ax, j, limit)
     fig.suptitle(title)
     return fig
 

@@ -204,14 +204,15 @@ def load(path: str | Path) -> Scenario:
         n_grid = plan.num("n_grid", 1000, positive=True, integer=True, lo=2, hi=MAX_N_GRID)
         dt = plan.period("dt", 1e-3)
         fr = plan.flag("friction", True)
-        limits = plan_constraints(plan, robot)
-        plan.check_unknown()
-        # the other sections are checked now, whichever command reads the file
+        # the other sections are checked now, whichever command reads the file; the
+        # controller model first: a [plan] limit may need it
         shape = top.sub("preshape")
         model = None
         if shape is not None:
             model = build_controller(shape.sub("controller", required=True), robot.n_joints, dt)
             shape.check_unknown()
+        limits = plan_constraints(plan, robot, model)
+        plan.check_unknown()
         plant = top.sub("plant")
         if plant is not None:
             build_plant(plant, robot, dt, construct=False)

@@ -7,25 +7,32 @@ absolute planning limits ``tau_max``/``tau_min``/``qd_max`` that must lie within
 hardware's, plus optional ``qdd_max`` (rad/s²) and ``tool_speed`` (m/s), and the
 third-order limits ``torque_rate`` (N·m/s) and ``jerk`` (rad/s³), per joint or one number
 (:mod:`preshape.timeopt.third_order`; with either, :func:`preshape.timeopt.solve` plans
-with the smooth solver, ``docs/smooth.md``).
+with the smooth solver, ``docs/smooth.md``). ``reference_speed_fraction`` keeps the
+reference that the ``[preshape]`` position servo needs within that fraction of the
+hardware speed limits (:class:`~preshape.timeopt.third_order.ServoReferenceSpeedLimit`,
+also third order).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..controllers.base import Controller
+from ..controllers.linear import PositionServo
 from ..robots.base import Robot
 from ..timeopt.constraints import (DEFAULT_HEADROOM, Constraint, JointAccelerationLimit,
                                    JointTorqueLimit, JointVelocityLimit, ToolSpeedLimit)
-from ..timeopt.third_order import JointJerkLimit, JointTorqueRateLimit, ThirdOrderConstraint
+from ..timeopt.third_order import (JointJerkLimit, JointTorqueRateLimit, ServoReferenceSpeedLimit,
+                                   ThirdOrderConstraint)
 from .fields import Fields
 
 #: The ``[plan]`` keys read here.
 LIMIT_KEYS = ("torque_fraction", "velocity_fraction", "tau_max", "tau_min", "qd_max", "qdd_max",
-              "tool_speed", "torque_rate", "jerk")
+              "tool_speed", "torque_rate", "jerk", "reference_speed_fraction")
 
 
-def plan_constraints(plan: Fields, robot: Robot) -> list[Constraint | ThirdOrderConstraint]:
+def plan_constraints(plan: Fields, robot: Robot,
+                     model: Controller | None = None) -> list[Constraint | ThirdOrderConstraint]:
     """The constraints of ``[plan]`` for ``robot`` (validated; errors name the field).
 
     Parameters
@@ -34,6 +41,9 @@ def plan_constraints(plan: Fields, robot: Robot) -> list[Constraint | ThirdOrder
         The ``[plan]`` table.
     robot : Robot
         The scenario's robot; its ``limits`` are the hardware limits.
+    model : controller, optional
+        The ``[preshape]`` controller model; ``reference_speed_fraction`` needs a
+        :class:`~preshape.controllers.PositionServo`.
 
     Returns
     -------
@@ -42,7 +52,8 @@ def plan_constraints(plan: Fields, robot: Robot) -> list[Constraint | ThirdOrder
         :class:`~preshape.timeopt.constraints.JointVelocityLimit` where the robot has a
         finite speed limit, the optional acceleration and tool-speed limits, and the
         optional :class:`~preshape.timeopt.third_order.JointTorqueRateLimit` and
-        :class:`~preshape.timeopt.third_order.JointJerkLimit`.
+        :class:`~preshape.timeopt.third_order.JointJerkLimit`, and the optional
+        :class:`~preshape.timeopt.third_order.ServoReferenceSpeedLimit`.
     """
     n = robot.n_joints
     hw = robot.limits
@@ -94,7 +105,25 @@ def plan_constraints(plan: Fields, robot: Robot) -> list[Constraint | ThirdOrder
     jerk = plan.vec("jerk", n, positive=True)
     if jerk is not None:
         cons.append(JointJerkLimit(jerk))
+    if plan.has("reference_speed_fraction"):
+        cons.append(_reference_speed(plan, robot, model))
     return cons
+
+
+def _reference_speed(plan: Fields, robot: Robot, model: Controller | None) -> ServoReferenceSpeedLimit:
+    """``reference_speed_fraction``: the servo's preshaped reference within the speed limits."""
+    key = "reference_speed_fraction"
+    f = _fraction(plan, key, 1.0)
+    if not isinstance(model, PositionServo):
+        got = "none" if model is None else f"a {type(model).__name__}"
+        plan.fail(key, f"needs a [preshape] controller of type 'servo' (its kp, kv set the "
+                       f"reference's lead); the scenario has {got}")
+    qd = np.asarray(robot.limits.qd_max, float)
+    for j in range(robot.n_joints):
+        if not np.isfinite(qd[j]):
+            plan.fail(key, f"joint {j + 1} has no speed limit (robot.limits.qd_max is inf); give "
+                           f"one in [robot.limits] qd_max")
+    return ServoReferenceSpeedLimit(model.kp, model.kv, qd_max=qd, fraction=f)
 
 
 def _fraction(plan: Fields, key: str, default: float) -> float:

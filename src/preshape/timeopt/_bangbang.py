@@ -26,8 +26,8 @@ from ._probe import (MAX_ADDED, MAX_LEVELS, SPEED_THETAS, ExactSpeeds, check, de
 from ._problem import TOL, ConstraintSet, Problem, check_args, check_rest_ends, row_any, row_max
 from ._reachability import BIG, backward_kernel, const_segments, forward_kernel, mvc_kernel
 from ._refine import REFINE_MIN, refine
-from .constraints import (Constraint, JointAccelerationLimit, JointTorqueLimit, JointVelocityLimit,
-                          ToolSpeedLimit)
+from .constraints import (Constraint, JointTorqueLimit, JointVelocityLimit,
+                          keyword_limits, merged)
 from .result import TimeOptimalResult
 from ._segments import segment_accels, segment_times, speed_dips
 
@@ -120,16 +120,7 @@ def _constraint_list(robot, constraints, tau_min, tau_max, qd_max, qdd_max, tool
         if not isinstance(con, Constraint):
             raise InputError(f"constraints[{k}]: expected a preshape.timeopt.constraints.Constraint, "
                              f"got {type(con).__name__}")
-    base: list[Constraint] = [JointTorqueLimit(tau_min, tau_max)]
-    vmax = JointVelocityLimit(qd_max)
-    if np.isfinite(vmax.limits(robot)).any():
-        base.append(vmax)
-    if qdd_max is not None:
-        base.append(JointAccelerationLimit(qdd_max))
-    if tool_speed is not None:
-        base.append(ToolSpeedLimit(tool_speed))
-    kinds = {type(c) for c in given}
-    return [c for c in base if type(c) not in kinds] + given
+    return merged(keyword_limits(robot, tau_min, tau_max, qd_max, qdd_max, tool_speed), given)
 
 
 # ------------------------------------------------------------------ the steps

@@ -462,3 +462,54 @@ class SecondOrderConstraint(Constraint):
             raise InputError(f"SecondOrderConstraint.{what}: expected a number, {m} numbers or "
                              f"shape ({s.size}, {m}) without NaN, got shape {np.shape(value)}")
         return arr
+
+
+def keyword_limits(robot: Robot, tau_min: ArrayLike | None, tau_max: ArrayLike | None,
+                   qd_max: ArrayLike | None, qdd_max: ArrayLike | None,
+                   tool_speed: float | None) -> list[Constraint]:
+    """The second-order limits that :func:`~preshape.timeopt.solve`'s keywords stand for.
+
+    Parameters
+    ----------
+    robot : Robot
+        Its ``limits`` are used where a keyword is None (torque, joint speed).
+    tau_min, tau_max : array_like, shape (n_joints,), optional
+        Torque limits, N·m.
+    qd_max, qdd_max : array_like, shape (n_joints,), optional
+        Joint speed (rad/s) and acceleration (rad/s²) limits.
+    tool_speed : float, optional
+        The tool point's linear speed limit, m/s.
+
+    Returns
+    -------
+    list of Constraint
+        The torque limit; the speed limit where one joint has a finite one; the
+        acceleration and tool-speed limits when given.
+    """
+    base: list[Constraint] = [JointTorqueLimit(tau_min, tau_max)]
+    vmax = JointVelocityLimit(qd_max)
+    if np.isfinite(vmax.limits(robot)).any():
+        base.append(vmax)
+    if qdd_max is not None:
+        base.append(JointAccelerationLimit(qdd_max))
+    if tool_speed is not None:
+        base.append(ToolSpeedLimit(tool_speed))
+    return base
+
+
+def merged(base: Sequence, given: Sequence) -> list:
+    """``base``'s limits each replaced by a ``given`` one of the same class, then ``given``.
+
+    Parameters
+    ----------
+    base : sequence of constraints
+        The keywords' limits (:func:`keyword_limits`).
+    given : sequence of constraints
+        The ``constraints=`` argument, validated by the caller.
+
+    Returns
+    -------
+    list
+    """
+    kinds = {type(c) for c in given}
+    return [c for c in base if type(c) not in kinds] + list(given)

@@ -70,8 +70,8 @@ from ._reachability import BIG
 from ._segments import segment_times
 from ._smooth_barrier import BarrierStats, Model, interior_point, kkt_solve, phase_one
 from ._smooth_kernels import objective_kernel, rows_kernel
-from .constraints import (Constraint, JointAccelerationLimit, JointTorqueLimit,
-                          JointVelocityLimit, ToolSpeedLimit)
+from .constraints import (Constraint, JointTorqueLimit, JointVelocityLimit,
+                          keyword_limits, merged)
 from .result import TimeOptimalResult
 from ._bangbang import solve_bang_bang
 from .third_order import (JointJerkLimit, JointTorqueRateLimit, RateRows, ThirdOrderConstraint,
@@ -374,20 +374,12 @@ def _constraint_lists(robot, constraints, tau_min, tau_max, qd_max, qdd_max, too
         if not isinstance(con, (Constraint, ThirdOrderConstraint)):
             raise InputError(f"constraints[{k}]: expected a Constraint or a ThirdOrderConstraint "
                              f"(preshape.timeopt), got {type(con).__name__}")
-    base: list = [JointTorqueLimit(tau_min, tau_max)]
-    vmax = JointVelocityLimit(qd_max)
-    if np.isfinite(vmax.limits(robot)).any():
-        base.append(vmax)
-    if qdd_max is not None:
-        base.append(JointAccelerationLimit(qdd_max))
-    if tool_speed is not None:
-        base.append(ToolSpeedLimit(tool_speed))
+    base: list = keyword_limits(robot, tau_min, tau_max, qd_max, qdd_max, tool_speed)
     if torque_rate is not None:
         base.append(JointTorqueRateLimit(torque_rate))
     if jerk is not None:
         base.append(JointJerkLimit(jerk))
-    kinds = {type(c) for c in given}
-    cons = [c for c in base if type(c) not in kinds] + given
+    cons = merged(base, given)
     return ([c for c in cons if isinstance(c, Constraint)],
             [c for c in cons if isinstance(c, ThirdOrderConstraint)])
 
