@@ -281,3 +281,56 @@ def test_missing_gain_and_bare_friction_word_are_named():
     with pytest.raises(ScenarioError, match="--friction 'foo'"):
         parse_friction("foo", 2)
     assert parse_friction("dda", 2) is not None
+
+
+def test_shape_inverts_the_scenarios_computation_delay(tmp_path, capsys):
+    """[preshape] delay (or --delay): on a plant whose PD applies its output two samples
+    late, the delay-aware reference tracks better than the one that ignores it. (Not by
+    the 40x of tests/test_preshaping.py's smooth start: this plan starts with a torque
+    step, which the delayed loop cannot apply in its first two samples.)"""
+    pd = "pd:kp=2500,1200:kv=60,25:dt=0.001"
+    text = GOOD.replace("[learn]", "[plant.unmodeled]\ndelay = 2\n\n[preshape]\ndelay = 2\n"
+                        "controller = { type = \"pd\", kp = [2500.0, 1200.0], kv = [60.0, 25.0], "
+                        "dt = 0.001 }\n\n[learn]")
+    scen = _scenario(tmp_path, text)
+    plan = tmp_path / "plan.csv"
+    assert main(["plan", str(scen), "--out", str(plan), "--dt", "0.0001"]) == 0
+    errors = {}
+    for label, extra in (("scenario", []), ("flag", ["--delay", "2"]), ("blind", ["--delay", "0"])):
+        ref, run = tmp_path / f"ref_{label}.csv", tmp_path / f"run_{label}.csv"
+        assert main(["shape", str(plan), "--controller", pd, "--scenario", str(scen), "--out", str(ref),
+                     *extra]) == 0
+        assert main(["run", str(scen), "--reference", str(ref), "--desired", str(plan),
+                     "--out", str(run)]) == 0
+        errors[label] = json.loads((tmp_path / f"run_{label}.metrics.json").read_text())["mean_tracking_mm"]
+    assert errors["scenario"] == errors["flag"]
+    assert errors["scenario"] < 0.5 * errors["blind"]
+    capsys.readouterr()
+    bad = _scenario(tmp_path, text.replace("[preshape]\ndelay = 2", "[preshape]\ndelay = 1.5"), "bad.toml")
+    assert main(["shape", str(plan), "--controller", pd, "--scenario", str(bad), "--out",
+                 str(tmp_path / "x.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "preshape.delay" in err and err.count("\n") == 1
+
+
+def test_learning_a_scenario_shapes_with_its_delay(tmp_path, monkeypatch):
+    """learn_scenario hands [preshape] delay to the shaper of every trial."""
+    import preshape.scenario.learn as sl
+    from preshape import scenario
+
+    text = GOOD.replace("[learn]", "[plant.unmodeled]\ndelay = 1\n\n[preshape]\ndelay = 1\n"
+                        "controller = { type = \"pd\", kp = [2500.0, 1200.0], kv = [60.0, 25.0], "
+                        "dt = 0.001 }\n\n[learn]")
+    seen = {}
+
+    def spy(*args, options=None, **kw):
+        seen["preshape_kw"] = options.preshape_kw
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(sl, "learn", spy)
+    with pytest.raises(RuntimeError, match="stop here"):
+        sl.learn_scenario(scenario.load(_scenario(tmp_path, text)), budget=2, progress=False)
+    assert seen["preshape_kw"] == {"delay": 1}
+    with pytest.raises(RuntimeError, match="stop here"):
+        sl.learn_scenario(scenario.load(TWO_LINK), budget=2, progress=False)
+    assert seen["preshape_kw"] is None

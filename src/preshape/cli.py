@@ -97,6 +97,9 @@ def _parser() -> argparse.ArgumentParser:
                         "500, 1000 Hz); the last sample, the goal, is kept")
     s.add_argument("--scenario", help="scenario (file or builtin:NAME) whose robot gives the limits to "
                    "check, the rest torque and the joint names of a ROS 2 file")
+    s.add_argument("--delay", type=int, metavar="SAMPLES",
+                   help="the controller's computation delay in its samples: its output is applied "
+                        "that many samples late (default: the scenario's [preshape] delay, else 0)")
     s.add_argument(
         "--allow-out-of-limits", action="store_true", help="write the reference even if it leaves limits"
     )
@@ -346,10 +349,14 @@ def _shape(args) -> int:
     fr = parse_friction(args.friction, desired.n_joints) if args.friction else None
     keep = fell_back_joints(args.controller, desired.n_joints)
     robot = None
+    delay = 0 if args.delay is None else args.delay
     if args.scenario:
         from .scenario import load
 
-        robot = load(args.scenario).robot
+        sc = load(args.scenario)
+        robot = sc.robot
+        if args.delay is None:
+            delay = sc.shape_delay()
         if robot.n_joints != desired.n_joints:
             raise InputError(f"{args.trajectory}: {desired.n_joints} joints, the robot of "
                              f"{args.scenario} has {robot.n_joints}")
@@ -362,7 +369,7 @@ def _shape(args) -> int:
     # an industrial controller model is refused by preshape() itself (an InputError)
     try:
         ref = preshape(desired, cast("LinearController", ctrl), friction=fr, robot=robot,
-                       allow_out_of_limits=args.allow_out_of_limits)
+                       allow_out_of_limits=args.allow_out_of_limits, delay=delay)
     except LimitError as exc:
         raise exc.with_opt_in("--allow-out-of-limits") from None
     # learned parameters that did not beat no preshaping on these joints: x_d there

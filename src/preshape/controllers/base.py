@@ -1,4 +1,5 @@
-"""The controller types, for annotations: which models a plant runs, which preshaping inverts."""
+"""The controller types, for annotations: which models a plant runs, which preshaping inverts;
+the cap on a law's computation delay."""
 
 from __future__ import annotations
 
@@ -14,4 +15,8 @@ LinearController: TypeAlias = PD | PositionServo | PID | DDACascade | TransferFu
 #: :class:`~preshape.controllers.industrial.IndustrialController`.
 Controller: TypeAlias = PD | PositionServo | PID | DDACascade | TransferFunction | IndustrialController
 
-__all__ = ["Controller", "LinearController"]
+#: Most samples of computation delay a controller model is given (``preshape(...,
+#: delay=)``) or a simulated plant runs (``Unmodeled.delay``; a scenario's fields).
+MAX_DELAY = 1000
+
+__all__ = ["Controller", "LinearController", "MAX_DELAY"]

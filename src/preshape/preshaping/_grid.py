@@ -205,10 +205,6 @@ def grid_inputs(desired: Trajectory, T: float, hold: str, tail: float, friction,
             "xdd": xdd, "xbar": xbar}
 
 
-#: Largest computation delay preshaping models, controller samples.
-MAX_DELAY = 1000
-
-
 def ahead(inp: dict, delay: int) -> dict:
     """The inverse's inputs for a law whose output is applied ``delay`` samples late.
 

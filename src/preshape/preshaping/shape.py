@@ -40,12 +40,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..controllers.base import LinearController
+from ..controllers.base import MAX_DELAY, LinearController
 from ..controllers.linear import PD, PID, DDACascade, PositionServo, TransferFunction
 from ..exceptions import InputError
 from ..robots.base import Friction, JointLimits, Robot
 from ..trajectory import Trajectory
-from ._grid import MAX_DELAY, ahead, ends_at_rest, grid_inputs, grid_period, rest_torque
+from ._grid import ahead, ends_at_rest, grid_inputs, grid_period, rest_torque
 from ._inverse import auto_tail, check_invertible, controller_polynomials, invert_joint
 from ._safety import check_limits, check_settled, safety_report
 from .reference import Reference

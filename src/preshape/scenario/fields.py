@@ -18,6 +18,7 @@ from typing import Any, Literal, NoReturn, overload
 import numpy as np
 
 from ..exceptions import ScenarioError
+from ..controllers.base import MAX_DELAY as _MAX_DELAY
 from ..trajectory import MAX_ABS
 
 __all__ = ["Fields", "MAX_ABS", "MAX_BUDGET", "MAX_DELAY", "MAX_DT", "MAX_N_GRID", "MAX_SETTLE",
@@ -31,8 +32,9 @@ MIN_DT = 1e-6
 MAX_DT = 0.1
 #: Longest time recorded after a reference ends (``settle``), s.
 MAX_SETTLE = 60.0
-#: Most samples of computation delay of a simulated plant.
-MAX_DELAY = 1000
+#: Most samples of computation delay of a simulated plant or of a preshaped controller
+#: model (:data:`preshape.controllers.base.MAX_DELAY`).
+MAX_DELAY = _MAX_DELAY
 #: Most plant runs of one learning (``budget``).
 MAX_BUDGET = 10_000
 

@@ -117,7 +117,7 @@ def learn_scenario(sc: Scenario, *, log: str | os.PathLike | None = None,
     # robot: the default shaper holds its gravity after the motion (rest torque)
     result = learn(plant, desired, template, initial=initial, budget=budget, log=log,
                    friction=spec.friction, robot=sc.robot, choose=spec.choose, baseline=run0,
-                   options=LearnOptions(progress=progress))
+                   options=LearnOptions(progress=progress, preshape_kw=_delay_kw(sc)))
     if figures is not None:
         cost_map_figures(plant, desired, template, result, figures, friction=spec.friction,
                          progress=progress)
@@ -162,3 +162,9 @@ def _template(kind: str, names, model, plant, n: int, initial):
     extra = {} if feedback is None else {"feedback": feedback}
     template = _STRUCTURES[kind](**{name: np.ones(n) for name in names}, dt=plant.dt, **extra)
     return template, "from_run" if initial is None else initial
+
+
+def _delay_kw(sc: Scenario) -> dict | None:
+    """The shaper's ``delay=`` from ``[preshape].delay`` (None when there is none)."""
+    d = sc.shape_delay()
+    return {"delay": d} if d else None

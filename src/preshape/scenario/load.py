@@ -24,7 +24,7 @@ from ..trajectory import MAX_SAMPLES, Trajectory, read_text
 from .builders import (build_controller, build_path, build_plant, build_robot, learn_spec,
                        robot_joint_names)
 from .builtin import scenario_path
-from .fields import MAX_DT, MAX_N_GRID, MIN_DT, Fields, nearest
+from .fields import MAX_DELAY, MAX_DT, MAX_N_GRID, MIN_DT, Fields, nearest
 from .planning import plan_constraints
 
 #: Largest scenario file read, bytes.
@@ -157,8 +157,32 @@ class Scenario:
         f = Fields(self.shape_table, "preshape", self.source)
         c = f.sub("controller", required=True)
         ctrl = build_controller(c, self.robot.n_joints, self.dt)
+        _shape_delay(f)
         f.check_unknown()
         return ctrl
+
+    def shape_delay(self) -> int:
+        """The controller's computation delay, samples (``[preshape].delay``, default 0):
+        ``delay=`` of :func:`~preshape.preshaping.preshape`."""
+        if self.shape_table is None:
+            return 0
+        return _shape_delay(Fields(self.shape_table, "preshape", self.source))
+
+
+def _shape_delay(f: Fields) -> int:
+    """``[preshape].delay``: a whole number of controller samples in ``[0, MAX_DELAY]``.
+
+    Parameters
+    ----------
+    f : Fields
+        The ``[preshape]`` table.
+
+    Returns
+    -------
+    int
+        The delay, samples (0 when the field is missing).
+    """
+    return f.num("delay", 0, integer=True, nonneg=True, hi=MAX_DELAY)
 
 
 def load(path: str | Path) -> Scenario:
@@ -210,6 +234,7 @@ def load(path: str | Path) -> Scenario:
         model = None
         if shape is not None:
             model = build_controller(shape.sub("controller", required=True), robot.n_joints, dt)
+            _shape_delay(shape)
             shape.check_unknown()
         limits = plan_constraints(plan, robot, model)
         plan.check_unknown()
