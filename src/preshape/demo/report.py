@@ -97,7 +97,7 @@ def _dda_errors(results: dict) -> list[str]:
         "| paper geom. max | paper geom. mean | paper track. max | paper track. mean |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for c in DDA_CASES + ["dda_ident"]:
+    for c in DDA_CASES + ["dda_ident", "dda_opt_fric_delay"]:
         m, p = cases[c], paper.get(c, {})
         jr = ", ".join(f"{v:.2e}" for v in m.get("joint_mean_rad", []))
         jc = ", ".join(f"{v:.1f}" for v in m.get("joint_mean_counts", []) or [])
@@ -157,6 +157,7 @@ def _dda_beyond(results: dict) -> list[str]:
     cases = results["cases"]
     lines: list[str] = []
     ci, cb, ct, co = cases["dda_ident"], cases["dda_b_no_ps"], cases["dda_transfer"], cases["dda_b_opt"]
+    cd, base = cases["dda_opt_fric_delay"], cases["dda_no_ps"]
     lines += [
         "### Beyond the paper",
         "",
@@ -169,6 +170,14 @@ def _dda_beyond(results: dict) -> list[str]:
         f"error of {_fmt(ct['mean_tracking_mm'])} mm on path B (no preshaping: "
         f"{_fmt(cb['mean_tracking_mm'])} mm; learned on B directly: {_fmt(co['mean_tracking_mm'])} mm); "
         f"cost ratio transferred / learned on B = {results['transfer_ratio']:.3f}.",
+        f"- The computation delay modelled: the paper's cascade model has none, the simulated host "
+        f"loop applies its output {cd['delay_samples']} sample late, and it, not the current loop, "
+        f"sets most of what OPT/FRIC leaves. With it in the inverse (`preshape(..., delay=1)`, "
+        f"docs/preshaping.md) the learned gains leave "
+        f"{100 * cd['mean_tracking_mm'] / base['mean_tracking_mm']:.2f} % "
+        f"of the mean tracking error ({_fmt(cd['mean_tracking_mm'])} mm, {cd['trials']} runs) against "
+        f"{100 * cases['dda_opt_fric']['mean_tracking_mm'] / base['mean_tracking_mm']:.2f} % for "
+        "OPT/FRIC.",
         "",
     ]
     return lines

@@ -14,9 +14,11 @@ Cases (keys of ``results.json``):
   model of the black box, ``adept_stiff_no_ps`` / ``adept_stiff_opt`` (a stiff PID with
   the setpoints streamed one update behind: the paper's no-preshaping observations, but
   a 16 ms transport delay that a PD model cannot preshape away);
-* beyond the paper: ``dda_ident`` (identification from one run + refinement) and
-  ``dda_transfer`` (parameters learned on the demo path reused on a second path, next
-  to ``dda_b_opt``, learning on that path directly);
+* beyond the paper: ``dda_ident`` (identification from one run + refinement),
+  ``dda_opt_fric_delay`` (OPT/FRIC with the host loop's computation delay in the
+  inverse, ``preshape(..., delay=1)``) and ``dda_transfer`` (parameters learned on the
+  demo path reused on a second path, next to ``dda_b_opt``, learning on that path
+  directly);
 * beside the paper's rows, the same experiments on a *smooth* plan, the time-optimal
   motion under a joint torque-rate limit from the drive's current loop
   (:func:`smooth_rate`, ``docs/smooth.md``): ``dda_smooth_no_ps``,
@@ -160,9 +162,10 @@ def _case(run, desired, robot, path, *, trials, counts=None, **extra) -> dict:
     return m
 
 
-def _learned_case(res, plant, desired, robot, path, *, friction=None, counts=None, **extra):
+def _learned_case(res, plant, desired, robot, path, *, friction=None, counts=None, preshape_kw=None,
+                  **extra):
     """Run the learned reference; ``(run, case)`` with the learned gains in the case."""
-    run = plant.run(res.reference(desired, friction=friction))
+    run = plant.run(res.reference(desired, friction=friction, preshape_kw=preshape_kw))
     case = _case(run, desired, robot, path, trials=res.trials_used, counts=counts,
                  kp=res.params["kp"].tolist(), kv=res.params["kv"].tolist(),
                  fell_back=res.fell_back.tolist(), learning_messages=list(res.messages), **extra)
@@ -273,6 +276,14 @@ def _dda_cases(cfg: DemoConfig, say: Progress, cases: dict, runs: dict) -> dict:
         res_id, plant, desired, robot, path, friction=fric, counts=counts,
         identified_kp=np.asarray(ident.params["kp"]).tolist(),
         identified_kv=np.asarray(ident.params["kv"]).tolist())
+    say("DDA (beyond the paper): OPT/FRIC with the host loop's one-sample computation delay modelled")
+    delay_kw = {"delay": presets.DDA_DELAY}
+    learned["dda_opt_fric_delay"] = res_d = learn(
+        plant, desired, template, initial=PAPER_INITIAL, budget=cfg.budget, friction=fric,
+        baseline=base, options=LearnOptions(preshape_kw=delay_kw))
+    runs["dda_opt_fric_delay"], cases["dda_opt_fric_delay"] = _learned_case(
+        res_d, plant, desired, robot, path, friction=fric, counts=counts, preshape_kw=delay_kw,
+        delay_samples=presets.DDA_DELAY)
     ratio = _dda_transfer(cfg, say, cases, robot, plant, template, learned["dda_opt_fric"], fric)
 
     say(f"DDA: cost map of joint 1 over (Kp, Kv), {cfg.map_n}x{cfg.map_n} runs (Fig. 8)")
