@@ -334,3 +334,51 @@ def test_learning_a_scenario_shapes_with_its_delay(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="stop here"):
         sl.learn_scenario(scenario.load(TWO_LINK), budget=2, progress=False)
     assert seen["preshape_kw"] is None
+
+
+def _delay_scenario(tmp_path, name, delay, plant_delay=1):
+    text = GOOD.replace("[learn]", f"[plant.unmodeled]\ndelay = {plant_delay}\n\n[preshape]\n"
+                        f"delay = {delay}\ncontroller = {{ type = \"pd\", kp = [2500.0, 1200.0], "
+                        "kv = [60.0, 25.0], dt = 0.001 }\n\n[learn]")
+    return _scenario(tmp_path, text.replace("budget = 10", "budget = 3"), name)
+
+
+def test_a_trial_log_shaped_with_another_delay_is_refused_and_params_carry_the_delay(tmp_path, capsys):
+    log = tmp_path / "log.jsonl"
+    d0, d1 = _delay_scenario(tmp_path, "d0.toml", 0), _delay_scenario(tmp_path, "d1.toml", 1)
+    p0, p1 = tmp_path / "p0.json", tmp_path / "p1.json"
+    assert main(["learn", str(d0), "--out", str(p0), "--log", str(log), "--quiet"]) == 0
+    lines = log.read_text().splitlines()
+    capsys.readouterr()
+    assert main(["learn", str(d1), "--out", str(p1), "--log", str(log), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "'shaping'" in err and "another problem" in err and err.count("\n") == 1
+    assert log.read_text().splitlines() == lines            # nothing appended, nothing lost
+    assert "delay" not in json.loads(p0.read_text())
+    assert main(["learn", str(d1), "--out", str(p1), "--log", str(tmp_path / "log1.jsonl"),
+                 "--quiet"]) == 0
+    assert json.loads(p1.read_text())["delay"] == 1
+    plan = tmp_path / "plan.csv"
+    assert main(["plan", str(d1), "--out", str(plan)]) == 0
+    capsys.readouterr()
+    # learned with delay 1, shaped against a scenario that says 0: refused
+    assert main(["shape", str(plan), "--controller", str(p1), "--scenario", str(d0),
+                 "--out", str(tmp_path / "r.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "learned with delay 1" in err and "--delay" in err
+    # without a scenario the file's delay is used: the same reference as --delay 1
+    for name, extra in (("r_file.csv", []), ("r_flag.csv", ["--delay", "1"])):
+        assert main(["shape", str(plan), "--controller", str(p1), "--out", str(tmp_path / name),
+                     *extra]) == 0
+    a, b = Trajectory.load(tmp_path / "r_file.csv"), Trajectory.load(tmp_path / "r_flag.csv")
+    np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_a_delay_the_model_cannot_take_is_refused_when_the_scenario_loads(tmp_path, capsys):
+    text = GOOD.replace("[learn]", "[preshape]\ndelay = 1\ncontroller = { type = \"servo\", "
+                        "kp = [2500.0, 1200.0], kv = [60.0, 25.0], dt = 0.001 }\n\n[learn]")
+    bad = _scenario(tmp_path, text)
+    assert main(["learn", str(bad), "--out", str(tmp_path / "p.json"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "preshape.delay" in err and "PositionServo" in err and err.count("\n") == 1
+    assert not (tmp_path / "p.trials.jsonl").exists()       # no plant run happened

@@ -335,7 +335,7 @@ def _run(args) -> int:
 def _shape(args) -> int:
     from .learning.common import keep_unshaped
     from .preshaping import preshape
-    from .scenario import fell_back_joints, parse_controller, parse_friction
+    from .scenario import fell_back_joints, learned_delay, parse_controller, parse_friction
     from .trajectory import Trajectory
 
     from .exceptions import InputError
@@ -349,7 +349,8 @@ def _shape(args) -> int:
     fr = parse_friction(args.friction, desired.n_joints) if args.friction else None
     keep = fell_back_joints(args.controller, desired.n_joints)
     robot = None
-    delay = 0 if args.delay is None else args.delay
+    learned = learned_delay(args.controller)
+    delay = args.delay if args.delay is not None else (learned or 0)
     if args.scenario:
         from .scenario import load
 
@@ -357,6 +358,9 @@ def _shape(args) -> int:
         robot = sc.robot
         if args.delay is None:
             delay = sc.shape_delay()
+            if learned is not None and learned != delay:
+                raise InputError(f"--controller {args.controller}: learned with delay {learned} "
+                                 f"samples, the scenario's [preshape] delay is {delay}; pass --delay")
         if robot.n_joints != desired.n_joints:
             raise InputError(f"{args.trajectory}: {desired.n_joints} joints, the robot of "
                              f"{args.scenario} has {robot.n_joints}")
@@ -420,7 +424,8 @@ def _learn(args) -> int:
         sc, log=log, budget=args.budget, identify=args.identify, progress=not args.quiet,
         figures=args.figures, baseline=args.baseline
     )
-    result.to_json(out)
+    delay = sc.shape_delay()
+    result.to_json(out, extra={"delay": delay} if delay else None)
     print(result.summary())
     print(f"parameters -> {out}; trial log -> {log}")
     return 0

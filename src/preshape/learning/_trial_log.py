@@ -77,7 +77,9 @@ class TrialLog:
         old = records[0]
         if old.get("format") != LOG_FORMAT:
             raise InputError(f"log {self.path}: line 1 is not a {LOG_FORMAT} header")
-        for key in ("structure", "param_names", "n_joints", "fingerprint"):
+        if "shaping" not in old:            # logs written before shaping was recorded
+            old["shaping"] = {}
+        for key in ("structure", "param_names", "n_joints", "fingerprint", "shaping"):
             if old.get(key) != header[key]:
                 raise InputError(f"log {self.path}: header field {key!r} is {old.get(key)!r}, "
                                  f"this learning has {header[key]!r}: the log belongs to another "
@@ -123,13 +125,27 @@ def same_params(a, b) -> bool:
     return set(a) == set(b) and all(np.allclose(a[n], b[n], rtol=1e-9, atol=0) for n in b)
 
 
-def log_header(desired: Trajectory, structure, names, plant, friction) -> dict:
-    """The header line of a trial log (its problem's identity and the time of creation)."""
+def log_header(desired: Trajectory, structure, names, plant, friction, shaping: dict | None = None) -> dict:
+    """The header line of a trial log (its problem's identity and the time of creation).
+
+    ``shaping`` (:func:`shaping_key`) says how the trials' references are shaped: a log
+    shaped otherwise (e.g. another ``delay``) belongs to another problem."""
     return {"kind": "header", "format": LOG_FORMAT, "version": LOG_VERSION,
             "structure": type(structure).__name__, "param_names": list(names),
             "n_joints": desired.n_joints,
             "fingerprint": _fingerprint(desired, structure, names, plant, friction),
+            "shaping": dict(shaping or {}),
             "created": now()}
+
+
+def shaping_key(shaper, preshape_kw: dict | None) -> dict:
+    """What of the shaper a log records: a custom shaper's name and the keyword arguments
+    (numbers, strings and flags as they are; other objects, e.g. a robot, by type)."""
+    key: dict = {} if shaper is None else {"shaper": getattr(shaper, "__qualname__", type(shaper).__name__)}
+    for k, v in sorted((preshape_kw or {}).items()):
+        plain = v is None or isinstance(v, (bool, int, float, str))
+        key[k] = v if plain else type(v).__name__
+    return key
 
 
 def _fingerprint(desired: Trajectory, structure, names, plant, friction) -> str:

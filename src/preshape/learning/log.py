@@ -259,7 +259,7 @@ class LearningResult:
             "param_names": list(self.param_names), "messages": list(self.messages),
         }
 
-    def to_json(self, path: str | os.PathLike) -> None:
+    def to_json(self, path: str | os.PathLike, extra: dict | None = None) -> None:
         """Write the result as JSON (atomically).
 
         Parameters
@@ -267,8 +267,11 @@ class LearningResult:
         path : path-like
             Output file; its ``"controller"`` table is a scenario controller table
             (``preshape shape --controller PARAMS.json`` reads it).
+        extra : dict, optional
+            More top-level fields, e.g. ``{"delay": 1}``: the computation delay the
+            parameters were learned with (``preshape shape`` uses it).
         """
-        atomic_write_text(path, json.dumps(self.to_dict(), indent=1))
+        atomic_write_text(path, json.dumps({**self.to_dict(), **(extra or {})}, indent=1))
 
     @classmethod
     def from_json(cls, path: str | os.PathLike) -> LearningResult:

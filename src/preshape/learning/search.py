@@ -61,7 +61,7 @@ from ..robots.base import Friction, Robot
 from ..trajectory import Trajectory
 from .common import Structure, bind_shaper, check_structure, params_of
 from .identification import Identification, fit_closed_loop, identify
-from ._trial_log import TrialLog, log_header
+from ._trial_log import shaping_key, TrialLog, log_header
 from .log import LearningResult, Trial
 from ._surrogate import RESOLUTION, propose
 from ._trials import LearningProblem
@@ -207,7 +207,8 @@ def _set_up(plant, desired, structure, initial, budget, log, friction, robot, ch
         raise InputError(f"choose: expected one of {', '.join(CHOICES)}, got {choose!r}")
     if choose == "task" and robot is None:
         raise InputError("robot: choose='task' needs the robot model (its tool point)")
-    trial_log = TrialLog(log, log_header(desired, structure, names, plant, friction))
+    trial_log = TrialLog(log, log_header(desired, structure, names, plant, friction,
+                                         shaping=shaping_key(opt.shaper, opt.preshape_kw)))
     prob = LearningProblem(plant, desired, structure, names, friction,
                            bind_shaper(opt.shaper, opt.preshape_kw, robot), trial_log, opt.progress,
                            budget, opt.stop_on_plant_error)

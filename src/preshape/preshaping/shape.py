@@ -53,7 +53,7 @@ from .reference import Reference
 if TYPE_CHECKING:
     from ..timeopt.result import TimeOptimalResult
 
-__all__ = ["HOLDS", "ends_at_rest", "preshape", "rest_torque"]
+__all__ = ["HOLDS", "check_delay", "ends_at_rest", "preshape", "rest_torque"]
 
 #: How the nominal torque is held on the grid (module docstring).
 HOLDS = ("zoh", "foh")
@@ -153,7 +153,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
 
     desired = _as_trajectory(desired, controller, dt, oversample)
     nj = _check_arguments(desired, controller, hold, friction)
-    _check_delay(delay, controller)
+    check_delay(delay, controller)
     T = grid_period(desired, controller, dt)
     polys = [controller_polynomials(controller, j, T) for j in range(nj)]
     for j, p in enumerate(polys):
@@ -207,8 +207,22 @@ def _as_trajectory(desired, controller, dt, oversample) -> Trajectory:
     return desired
 
 
-def _check_delay(delay, controller) -> None:
-    """``delay`` is a whole number of samples >= 0, for a law that has samples."""
+def check_delay(delay: int, controller: LinearController) -> None:
+    """Refuse a computation delay the inverse cannot model for ``controller``.
+
+    Parameters
+    ----------
+    delay : int
+        Samples (``preshape(..., delay=)``).
+    controller : PD, PositionServo, PID, DDACascade or TransferFunction
+        The controller model.
+
+    Raises
+    ------
+    InputError
+        ``delay`` is not a whole number in ``[0, MAX_DELAY]``, or is given for a
+        continuous law or a PositionServo.
+    """
     if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
         raise InputError(f"delay: expected a whole number of controller samples >= 0, got {delay!r}")
     if delay and (controller.dt is None or isinstance(controller, PositionServo)):

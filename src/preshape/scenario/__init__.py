@@ -11,11 +11,11 @@ The format is documented in ``docs/scenario.md``.
 
 from .builders import build_controller, build_friction, build_path, build_plant, build_robot
 from .fields import Fields
-from .inline import fell_back_joints, parse_controller, parse_friction
+from .inline import fell_back_joints, learned_delay, parse_controller, parse_friction
 from .learn import learn_scenario
 from .load import SECTIONS, Scenario, load
 
 __all__ = ["Fields", "SECTIONS", "Scenario", "build_controller", "build_friction", "build_path",
-           "fell_back_joints",
+           "fell_back_joints", "learned_delay",
            "build_plant", "build_robot", "learn_scenario", "load", "parse_controller",
            "parse_friction"]

@@ -14,7 +14,7 @@ from ..exceptions import ScenarioError
 from ..robots.base import Friction
 from ..trajectory import read_text
 from .builders import build_controller, build_friction
-from .fields import Fields
+from .fields import MAX_DELAY, Fields
 
 
 def _inline_table(spec: str, what: str) -> dict:
@@ -144,3 +144,28 @@ def fell_back_joints(spec: str, n_joints: int) -> np.ndarray:
                                 f"(one per joint), got {flags!r:.60}")
         return np.asarray(flags, bool)
     return np.zeros(n_joints, bool)
+
+
+def learned_delay(spec: str) -> int | None:
+    """The computation delay a learned-parameters JSON was learned with (its ``delay``).
+
+    Parameters
+    ----------
+    spec : str
+        The ``--controller`` value (only a ``.json`` file can carry ``delay``).
+
+    Returns
+    -------
+    int or None
+        Samples; None when the specification says nothing (0 is a delay learned without).
+    """
+    p = Path(spec)
+    if not (p.suffix.lower() == ".json" and _is_file(p)):
+        return None
+    d = _read_table(p, spec).get("delay")
+    if d is None:
+        return None
+    if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= MAX_DELAY:
+        raise ScenarioError(f"--controller {spec}: delay: expected a whole number of samples in "
+                            f"[0, {MAX_DELAY}], got {d!r:.60}")
+    return d

@@ -16,6 +16,7 @@ from ..learning.log import LearningResult
 from ..learning.search import LearnOptions, learn
 from ..learning.studies import cost_map_figures
 from ..plants.command import load_run
+from ..preshaping.shape import check_delay
 from ..trajectory import Trajectory
 from .builders import STRUCTURES as _STRUCTURES
 from .builders import learn_spec
@@ -109,15 +110,18 @@ def learn_scenario(sc: Scenario, *, log: str | os.PathLike | None = None,
         figures = check_figures(figures)
     desired = sc.desired()
     plant = sc.plant()
-    run0 = _baseline(baseline, plant, desired, n)
     template, initial = _template(spec.kind, spec.names, model, plant, n, spec.initial)
+    delay_kw = _delay_kw(sc)
+    if delay_kw:                     # refused before any plant run
+        check_delay(delay_kw["delay"], template)
+    run0 = _baseline(baseline, plant, desired, n)
     if identify:
         run0 = plant.run(desired) if run0 is None else run0
         initial = identify_run(run0, desired, template, robot=sc.robot)
     # robot: the default shaper holds its gravity after the motion (rest torque)
     result = learn(plant, desired, template, initial=initial, budget=budget, log=log,
                    friction=spec.friction, robot=sc.robot, choose=spec.choose, baseline=run0,
-                   options=LearnOptions(progress=progress, preshape_kw=_delay_kw(sc)))
+                   options=LearnOptions(progress=progress, preshape_kw=delay_kw))
     if figures is not None:
         cost_map_figures(plant, desired, template, result, figures, friction=spec.friction,
                          progress=progress)

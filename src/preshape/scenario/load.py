@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import controllers as C
-from ..exceptions import PreshapeError, ScenarioError
+from ..exceptions import InputError, PreshapeError, ScenarioError
 from ..paths.base import JointPath
 from ..plants.base import Plant
 from ..robots.base import Robot
@@ -24,6 +24,7 @@ from ..trajectory import MAX_SAMPLES, Trajectory, read_text
 from .builders import (build_controller, build_path, build_plant, build_robot, learn_spec,
                        robot_joint_names)
 from .builtin import scenario_path
+from ..preshaping.shape import check_delay
 from .fields import MAX_DELAY, MAX_DT, MAX_N_GRID, MIN_DT, Fields, nearest
 from .planning import plan_constraints
 
@@ -169,6 +170,20 @@ class Scenario:
         return _shape_delay(Fields(self.shape_table, "preshape", self.source))
 
 
+def _check_delay_model(shape: Fields, delay: int, model, learn_table: dict | None) -> None:
+    """``[preshape].delay`` only with a law the inverse can delay: checked before any run."""
+    if isinstance(model, C.IndustrialController):
+        shape.fail("delay", "the industrial controller model is not inverted; no delay applies")
+    try:
+        check_delay(delay, model)
+    except InputError as exc:
+        shape.fail("delay", str(exc).removeprefix("delay: "))
+    structure = (learn_table or {}).get("structure") if isinstance(learn_table, dict) else None
+    if structure == "servo":
+        shape.fail("delay", f"{delay} samples with the [learn] structure 'servo'; a computation delay "
+                            "is modelled for the digital pd, pid and dda_cascade structures")
+
+
 def _shape_delay(f: Fields) -> int:
     """``[preshape].delay``: a whole number of controller samples in ``[0, MAX_DELAY]``.
 
@@ -234,7 +249,9 @@ def load(path: str | Path) -> Scenario:
         model = None
         if shape is not None:
             model = build_controller(shape.sub("controller", required=True), robot.n_joints, dt)
-            _shape_delay(shape)
+            delay = _shape_delay(shape)
+            if delay:
+                _check_delay_model(shape, delay, model, raw.get("learn"))
             shape.check_unknown()
         limits = plan_constraints(plan, robot, model)
         plan.check_unknown()
