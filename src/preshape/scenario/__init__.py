@@ -20,17 +20,18 @@ from .load import SECTIONS, Scenario, load
 # the learning stack
 __getattr__, __dir__ = lazy_namespace(__name__, {
     "builders": ("build_controller", "build_friction", "build_path", "build_plant", "build_robot"),
-    "fields": ("Fields",), "inline": ("fell_back_joints", "parse_controller", "parse_friction"),
+    "fields": ("Fields",),
+    "inline": ("fell_back_joints", "learned_delay", "parse_controller", "parse_friction"),
     "learn": ("learn_scenario",),
 })
 
 if TYPE_CHECKING:
     from .builders import build_controller, build_friction, build_path, build_plant, build_robot
     from .fields import Fields
-    from .inline import fell_back_joints, parse_controller, parse_friction
+    from .inline import fell_back_joints, learned_delay, parse_controller, parse_friction
     from .learn import learn_scenario
 
 __all__ = ["Fields", "SECTIONS", "Scenario", "build_controller", "build_friction", "build_path",
-           "fell_back_joints",
+           "fell_back_joints", "learned_delay",
            "build_plant", "build_robot", "learn_scenario", "load", "parse_controller",
            "parse_friction"]

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import controllers as C
-from ..exceptions import PreshapeError, ScenarioError
+from ..exceptions import InputError, PreshapeError, ScenarioError
 from ..paths.base import JointPath
 from ..plants.base import Plant
 from ..robots.base import Robot
@@ -24,7 +24,7 @@ from ..trajectory import MAX_SAMPLES, Trajectory, read_text
 from .builders import (build_controller, build_path, build_plant, build_robot, learn_spec,
                        robot_joint_names)
 from .builtin import scenario_path
-from .fields import MAX_DT, MAX_N_GRID, MIN_DT, Fields, nearest
+from .fields import MAX_DELAY, MAX_DT, MAX_N_GRID, MIN_DT, Fields, nearest
 from .planning import plan_constraints
 
 #: Largest scenario file read, bytes.
@@ -157,8 +157,48 @@ class Scenario:
         f = Fields(self.shape_table, "preshape", self.source)
         c = f.sub("controller", required=True)
         ctrl = build_controller(c, self.robot.n_joints, self.dt)
+        _shape_delay(f)
         f.check_unknown()
         return ctrl
+
+    def shape_delay(self) -> int:
+        """The controller's computation delay, samples (``[preshape].delay``, default 0):
+        ``delay=`` of :func:`~preshape.preshaping.preshape`."""
+        if self.shape_table is None:
+            return 0
+        return _shape_delay(Fields(self.shape_table, "preshape", self.source))
+
+
+def _check_delay_model(shape: Fields, delay: int, model, learn_table: dict | None) -> None:
+    """``[preshape].delay`` only with a law the inverse can delay: checked before any run."""
+    from ..preshaping.shape import check_delay   # here: a plan does not load preshaping
+
+    if isinstance(model, C.IndustrialController):
+        shape.fail("delay", "the industrial controller model is not inverted; no delay applies")
+    try:
+        check_delay(delay, model)
+    except InputError as exc:
+        shape.fail("delay", str(exc).removeprefix("delay: "))
+    structure = (learn_table or {}).get("structure") if isinstance(learn_table, dict) else None
+    if structure == "servo":
+        shape.fail("delay", f"{delay} samples with the [learn] structure 'servo'; a computation delay "
+                            "is modelled for the digital pd, pid and dda_cascade structures")
+
+
+def _shape_delay(f: Fields) -> int:
+    """``[preshape].delay``: a whole number of controller samples in ``[0, MAX_DELAY]``.
+
+    Parameters
+    ----------
+    f : Fields
+        The ``[preshape]`` table.
+
+    Returns
+    -------
+    int
+        The delay, samples (0 when the field is missing).
+    """
+    return f.num("delay", 0, integer=True, nonneg=True, hi=MAX_DELAY)
 
 
 def load(path: str | Path) -> Scenario:
@@ -204,14 +244,18 @@ def load(path: str | Path) -> Scenario:
         n_grid = plan.num("n_grid", 1000, positive=True, integer=True, lo=2, hi=MAX_N_GRID)
         dt = plan.period("dt", 1e-3)
         fr = plan.flag("friction", True)
-        limits = plan_constraints(plan, robot)
-        plan.check_unknown()
-        # the other sections are checked now, whichever command reads the file
+        # the other sections are checked now, whichever command reads the file; the
+        # controller model first: a [plan] limit may need it
         shape = top.sub("preshape")
         model = None
         if shape is not None:
             model = build_controller(shape.sub("controller", required=True), robot.n_joints, dt)
+            delay = _shape_delay(shape)
+            if delay:
+                _check_delay_model(shape, delay, model, raw.get("learn"))
             shape.check_unknown()
+        limits = plan_constraints(plan, robot, model)
+        plan.check_unknown()
         plant = top.sub("plant")
         if plant is not None:
             build_plant(plant, robot, dt, construct=False)
