@@ -12,7 +12,7 @@ as a user types it after ``pip install preshape``:
   module compiled once (into a temporary ``PYTHONPYCACHEPREFIX``), as an installed wheel
   has it. The warm figure above is taken in the caller's environment: where that sets
   ``PYTHONDONTWRITEBYTECODE`` and the checkout has no ``__pycache__`` of its modules
-  (``bytecode_written`` false), every process compiles preshape's 55 modules from source
+  (``bytecode_written`` false), every process compiles preshape's 53 modules from source
   first (0.1-0.2 s).
 
 Also measured, each in fresh processes: the interpreter alone (``python -c pass``), the

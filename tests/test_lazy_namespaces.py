@@ -69,7 +69,8 @@ NOT_FOR_A_PLAN = ("preshape.learning.search", "preshape.learning.identification"
                   "preshape.preshaping.shape", "preshape.metrics", "preshape.plants.mujoco_plant",
                   "preshape.plants.mujoco_arm", "preshape.robots.pinocchio_robot",
                   "preshape.robots.rigid_body", "preshape.timeopt.smooth", "preshape.paths.tool",
-                  "preshape.plotting", "matplotlib", "mujoco", "pinocchio")
+                  "preshape.plotting", "preshape.plants.kernels", "matplotlib", "mujoco",
+                  "pinocchio")
 
 
 def test_a_plan_of_the_dda_loads_only_what_it_uses(tmp_path):

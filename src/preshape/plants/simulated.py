@@ -70,7 +70,6 @@ from ..exceptions import ControllerError, InputError, PlantError, SaturationWarn
 from ..robots.base import Friction, Robot, as_samples, per_joint
 from ..robots.planar import PlanarArm
 from ..trajectory import Trajectory
-from . import kernels as K
 from ._layout import (LAW_CONT, LAW_DDA, LAW_DTF, LAW_INDUSTRIAL, LAW_PD, LAW_PID, LAW_SERVO,
                      pack)
 from .base import Plant
@@ -337,6 +336,9 @@ class SimulatedPlant(Plant):
         list of Trajectory
             One run per reference, identical to :meth:`run` of each.
         """
+        # here: a scenario that only checks its plant (a plan) does not load the 16 kernels
+        from . import kernels as K
+
         if isinstance(references, Trajectory):
             raise InputError("references: expected a sequence of Trajectory, got one Trajectory")
         grids = [self._on_grid(r) for r in references]
