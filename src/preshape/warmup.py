@@ -30,7 +30,7 @@ from typing import TextIO
 #: scenario (benchmarks/bench_startup.py for ``plan``; ``learn`` with 3 trials, ``demo``
 #: the quick one, which is what ``warmup`` runs). Robots with other kernels (rigid-body
 #: dynamics of 6-joint arms) compile those on top.
-EXPECTED_COMPILE_S = {"plan": 30.0, "run": 40.0, "shape": 5.0, "learn": 50.0, "demo": 80.0,
+EXPECTED_COMPILE_S = {"plan": 20.0, "run": 40.0, "shape": 5.0, "learn": 50.0, "demo": 80.0,
                       "warmup": 80.0}
 
 
