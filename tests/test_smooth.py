@@ -146,3 +146,44 @@ def test_servo_reference_speed_limit_keeps_the_preshaped_reference_within_it():
     plain = timeopt.solve(robot, path, n_grid=200, friction=False)
     ref0 = preshape(plain.trajectory(1e-5), servo, robot=robot, allow_out_of_limits=True)
     assert np.max(np.abs(ref0.trajectory.qd)) > 1.1 * limit
+
+
+def _rate_excess_by_differences(res, robot, R, friction, dt=1e-5):
+    """max |dτ/dt| / R - 1 from 100 kHz differences of inverse-dynamics torques (independent
+    of the result's own checks)."""
+    tr = res.trajectory(dt)
+    tau = robot.inverse_dynamics(tr.q, tr.qd, tr.qdd, friction=False)
+    if friction:
+        tau = tau + robot.friction.viscous * tr.qd
+    return float(np.max(np.abs(np.diff(tau, axis=0) / dt)) / R - 1.0)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.parametrize("n_grid", [4, 16])
+def test_a_coarse_grid_is_solved_again_until_the_limits_hold(n_grid):
+    """A coarse grid whose derivative estimates let the torque rate exceed its limit (by
+    1.3e-4 on 16 segments, before the check) is solved again on finer grids: what is
+    returned holds the limit at 100 kHz by differences, and says on which grid."""
+    robot = presets.two_link_arm(gravity=True)
+    path = JointSpline([[0.0185, 1.9813], [-0.9624, 2.1506], [-1.1304, 0.1386], [0.6607, 0.406],
+                        [-1.1433, -0.2396]], robot=robot)
+    R = 14.758077114322992
+    res = solve_smooth(robot, path, n_grid=n_grid, torque_rate=R, friction=False, sd_start=0.3)
+    assert res.stats["n_grid_solved"] > n_grid
+    assert res.stats["verified_excess_rel"] <= 1e-6
+    assert _rate_excess_by_differences(res, robot, R, False) <= 2e-6   # first-order differences
+    assert res.max_violation(1e-4) <= 1e-6
+
+
+def test_the_smooth_solver_places_its_own_grid():
+    robot, path = presets.dda(), presets.dda_path()
+    with pytest.raises(InputError, match="grid: 'uniform' is for the second-order solver"):
+        timeopt.solve(robot, path, n_grid=100, torque_rate=2000.0, grid="uniform")
+
+
+def test_a_segment_split_down_to_nothing_is_not_a_numpy_error():
+    """n_grid = 5 on a spline whose refinement used to end in numpy's 'zero-size array'."""
+    robot = presets.two_link_arm(gravity=True)
+    wp = [[0.4815, 2.2944], [-0.8784, 1.3903], [-0.6055, 1.7253], [0.6665, 0.1561]]
+    res = timeopt.solve(robot, JointSpline(wp, robot=robot), n_grid=5, friction=True)
+    assert res.max_violation(1e-4) <= 1e-6

@@ -64,6 +64,11 @@ class LimitError(PreshapeError, ValueError):
         return LimitError(self.what, opt_in)
 
 
+class SolverError(PreshapeError, RuntimeError):
+    """A solver's result failed its own independent check and no finer grid within the
+    caps passed it: no plan is returned rather than one that leaves a limit."""
+
+
 class PlantError(PreshapeError, RuntimeError):
     """A plant run failed: a command failed, timed out, or wrote garbage."""
 

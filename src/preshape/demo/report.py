@@ -171,9 +171,9 @@ def _dda_beyond(results: dict) -> list[str]:
         f"{_fmt(cb['mean_tracking_mm'])} mm; learned on B directly: {_fmt(co['mean_tracking_mm'])} mm); "
         f"cost ratio transferred / learned on B = {results['transfer_ratio']:.3f}.",
         f"- The computation delay modelled: the paper's cascade model has none, the simulated host "
-        f"loop applies its output {cd['delay_samples']} sample late, and it, not the current loop, "
-        f"sets most of what OPT/FRIC leaves. With it in the inverse (`preshape(..., delay=1)`, "
-        f"docs/preshaping.md) the learned gains leave "
+        f"loop applies its output {cd['delay_samples']} sample late, the largest single part of "
+        f"what preshaping with the exact gains leaves (docs/preshaping.md). With it in the "
+        f"inverse (`preshape(..., delay=1)`) the learned gains leave "
         f"{100 * cd['mean_tracking_mm'] / base['mean_tracking_mm']:.2f} % "
         f"of the mean tracking error ({_fmt(cd['mean_tracking_mm'])} mm, {cd['trials']} runs) against "
         f"{100 * cases['dda_opt_fric']['mean_tracking_mm'] / base['mean_tracking_mm']:.2f} % for "

@@ -67,7 +67,7 @@ def row_any(M: np.ndarray) -> np.ndarray:
 def zero_inertia_threshold(a: np.ndarray) -> np.ndarray:
     """Per-row threshold below which ``a_r`` counts as a zero-inertia point."""
     # column by column: numpy's axis-0 reduction of a (N, 2) array is slow
-    top = np.array([np.max(np.abs(a[:, j])) for j in range(a.shape[1])])
+    top = np.array([np.max(np.abs(a[:, j]), initial=0.0) for j in range(a.shape[1])])
     return 1e-12 * np.maximum(top, 1e-300)
 
 

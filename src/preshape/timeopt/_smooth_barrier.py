@@ -574,6 +574,7 @@ def interior_point(model: Model, y: np.ndarray, tol: float, stats: BarrierStats,
     ok, c_lo, c_hi = model.slacks(y)
     if not ok or min(c_lo.min(), c_hi.min()) <= 0:
         raise ValueError("interior_point: the start is not strictly feasible")
+    stats.converged = False                 # this call's (the last call's is the result's)
     m = max(model.n_terms, 1)
     f, _, _ = objective_kernel(y, model.kind, model.h, False)
     mu = mu0 if mu0 is not None else _MU0 * f / m

@@ -28,21 +28,26 @@ there) subject to ``x_{i+1} - x_i = h_i (u_i + u_{i+1})`` and, at sample points 
 segment (``θ = 0, 1/2, 1`` and where a check needs more), every second-order row, the
 speed cap and every third-order row (:mod:`preshape.timeopt.third_order`), each in
 closed form in the segment's unknowns. The third-order rows hold ``sd`` as a factor, so
-the feasible set is not convex; the problem is solved by a primal log-barrier method
-(:mod:`preshape.timeopt._smooth_barrier`): Newton steps on the equality-constrained
-barrier problem, whose KKT system is banded (O(N) per step), with the Gauss-Newton
-Hessian of the rows. It starts from the bang-bang optimum of
-:func:`~preshape.timeopt.solve` (its ``sd²`` smoothed, projected on the equalities and
-scaled down until strictly feasible; a phase one otherwise) and stops when the barrier's
-duality-gap estimate ``m / t`` (``m`` rows, ``t`` the barrier parameter) is below ``tol``
-times the duration: the duration is then within about ``tol`` (relative) of the local
-optimum of the discretized problem (reported as ``gap_rel`` in ``stats``).
+the feasible set is not convex; the problem is solved by a primal-dual interior-point
+method with Mehrotra's predictor-corrector steps (Nocedal & Wright 2006, sec. 14.2, 19.3;
+:mod:`preshape.timeopt._smooth_barrier`) on a banded KKT system (O(N) per step, its own
+banded LU), with the Gauss-Newton Hessian of the rows. It starts from the bang-bang
+optimum of :func:`~preshape.timeopt.solve` averaged over a window in time, projected on
+the equalities and scaled down until strictly feasible (a phase one otherwise), and stops
+when the relative duality gap is below ``tol`` and the equalities hold to rounding
+(``gap_rel``, ``converged`` in ``stats``; a :class:`~preshape.exceptions.PreshapeWarning`
+when it stops above ``tol``).
 
-Every iterate is strictly feasible at the sample points. After convergence every row is
-evaluated at the quarter points of every segment (and the path's own ``q'''`` and
-coefficient derivatives there); a segment where one exceeds its bound by more than
-:data:`CHECK_TOL` (relative to the row's scale) gets those points as samples and the
-problem is solved again from there (``refinements`` in ``stats``).
+Every iterate is strictly feasible at the sample points. After convergence each row's
+largest value between two samples (the exact maximum of the quadratic through three)
+is compared with its limit; where it exceeds it by more than :data:`CHECK_TOL`
+(relative), the bounds there come in by the excess, then samples are added, and the
+problem is solved again (``refinements`` in ``stats``). Last, independently of the rows
+and their finite-difference derivatives, the motion is resampled at :data:`VERIFY_DT`
+(10 kHz) with its torques by inverse dynamics; if a torque, speed, torque-rate or jerk
+limit is exceeded by more than :data:`VERIFY_TOL` (1e-6 of it) the problem is solved on a
+grid twice as fine, up to 16 times ``n_grid``, else :class:`~preshape.exceptions.SolverError`
+(``verified_excess_rel``, ``n_grid_solved`` in ``stats``).
 
 Convergence in ``N`` (measured, ``docs/smooth.md``): the discretization costs a
 duration excess of ``O(h)`` at each switch of the bang-bang solution, because the path
@@ -53,19 +58,20 @@ tends to that of :func:`~preshape.timeopt.solve` on the same grid within that ex
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..exceptions import InfeasibleError, InputError
+from ..exceptions import InfeasibleError, InputError, PreshapeWarning, SolverError
 from ..paths.base import JointPath
 from ..robots.base import Robot
 from ..trajectory import Trajectory
 from ._grid import with_breaks
 from ._messages import where
-from ._problem import ConstraintSet, check_args
+from ._problem import MAX_GRID, ConstraintSet, check_args
 from ._reachability import BIG
 from ._segments import segment_times
 from ._smooth_barrier import BarrierStats, Model, interior_point, kkt_solve, phase_one
@@ -81,6 +87,15 @@ __all__ = ["CHECK_TOL", "DEFAULT_TOL", "SmoothResult", "solve_smooth"]
 
 #: Default convergence tolerance: the barrier's duality-gap estimate relative to the duration.
 DEFAULT_TOL = 1e-6
+#: The independent check of every result: resampled at this period (s; 10 kHz), no limit
+#: may be exceeded by more than :data:`VERIFY_TOL` of it, or the problem is solved again on
+#: a grid twice as fine, up to :data:`_VERIFY_GROWTH` times ``n_grid``
+#: (:class:`~preshape.exceptions.SolverError` beyond).
+VERIFY_DT = 1e-4
+VERIFY_TOL = 1e-6
+_VERIFY_GROWTH = 16
+#: An infeasibility found on fewer segments than this is checked on finer grids first.
+_COARSE = 128
 #: Largest excess of a row over its bound at a segment's check points (relative to the
 #: row's scale) that is accepted without refining that segment.
 CHECK_TOL = 1e-9
@@ -268,7 +283,18 @@ def solve_smooth(robot: Robot, path: JointPath, *, n_grid: int = 1000,
     InputError
         Bad arguments, or a path whose ``q''`` jumps.
     InfeasibleError
-        No motion along the path satisfies the limits.
+        No motion along the path satisfies the limits (on a grid of fewer than 128
+        segments, found again on the finer grids up to 128 or 16 times ``n_grid``).
+    SolverError
+        The motion found fails the independent check at 10 kHz (:data:`VERIFY_TOL`) on
+        every grid up to 16 times ``n_grid`` (each failure is solved again on a grid twice
+        as fine).
+
+    Warns
+    -----
+    PreshapeWarning
+        The interior point stopped above its tolerance (the limits hold; the duration may
+        be a little above the optimum).
 
     Examples
     --------
@@ -289,6 +315,56 @@ def solve_smooth(robot: Robot, path: JointPath, *, n_grid: int = 1000,
             f"path: its second derivative jumps at {where(path, float(breaks[0]))} (a blend "
             "end), where the torque and the joint acceleration jump unless the motion stops; "
             "a torque-rate or jerk limit needs a path with continuous curvature (a spline)")
+    n, first_error = int(n_grid), None
+    cap = min(_VERIFY_GROWTH * int(n_grid), MAX_GRID)
+    while True:
+        try:
+            res = _solve_on(robot, path, n, second, third, friction, sd_start, sd_end, tol,
+                            warm_start, t_start)
+        except InfeasibleError as exc:
+            # on a coarse grid the rows' derivative estimates can make a feasible problem
+            # look infeasible: the same problem on finer grids first, then the first answer
+            first_error = first_error or exc
+            if n >= min(cap, _COARSE):
+                raise first_error from None
+            n, warm_start = 2 * n, None
+            continue
+        excess = _verified_excess(res)
+        res.stats["verified_excess_rel"], res.stats["n_grid_solved"] = excess, n
+        if excess <= VERIFY_TOL:
+            break
+        if n >= cap:
+            raise SolverError(
+                f"smooth solve: the motion found on {n} segments exceeds a limit by {excess:.3g} "
+                f"of it when resampled at {1 / VERIFY_DT:g} Hz (its dynamics change faster than "
+                f"the grid resolves; {n_grid} to {n} segments tried): give a larger n_grid")
+        n, warm_start = 2 * n, None            # the same problem on a grid twice as fine
+    if not res.stats["converged"]:
+        warnings.warn(f"smooth solve: the interior point stopped at a relative duality gap of "
+                      f"{res.stats['gap_rel']:.3g} (tolerance {tol:g}): the motion holds every limit "
+                      f"but may be up to that fraction longer than the optimum", PreshapeWarning,
+                      stacklevel=2)
+    return res
+
+
+def _verified_excess(res: SmoothResult) -> float:
+    """Largest excess over a limit, relative to it, of the result resampled at
+    :data:`VERIFY_DT` with its torques by inverse dynamics (:meth:`SmoothResult.rates`,
+    :meth:`~preshape.timeopt.TimeOptimalResult.max_violation`): independent of the
+    solver's own rows and their finite-difference derivatives."""
+    rates = res.rate_violation(VERIFY_DT)
+    vmax = np.asarray(res.qd_max, dtype=float)
+    speed = 0.0
+    if np.isfinite(vmax).any():
+        qd = np.abs(res.trajectory(VERIFY_DT).qd)[:, np.isfinite(vmax)]
+        speed = max(float(np.max(qd / vmax[np.isfinite(vmax)], initial=0.0)) - 1.0, 0.0)
+    return max(res.max_violation(VERIFY_DT), rates["torque rate"], rates["jerk"], speed)
+
+
+def _solve_on(robot: Robot, path: JointPath, n_grid: int, second: list, third: list,
+              friction: bool, sd_start: float, sd_end: float, tol: float,
+              warm_start: TimeOptimalResult | None, t_start: float) -> SmoothResult:
+    """One smooth solve on ``n_grid`` segments (the steps of the module docstring)."""
     warm = warm_start if warm_start is not None else solve_bang_bang(
         robot, path, n_grid=n_grid, constraints=second, friction=friction,
         sd_start=sd_start, sd_end=sd_end)

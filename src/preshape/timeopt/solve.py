@@ -165,6 +165,7 @@ from typing import cast
 
 from numpy.typing import ArrayLike
 
+from ..exceptions import InputError
 from ..paths.base import JointPath
 from ..robots.base import Robot
 from ._bangbang import solve_bang_bang
@@ -254,6 +255,9 @@ def solve(robot: Robot, path: JointPath, *, n_grid: int = 1000,
     given = list(constraints or ())
     if torque_rate is not None or jerk is not None or any(
             isinstance(c, ThirdOrderConstraint) for c in given):
+        if grid != "adaptive":
+            raise InputError(f"grid: {grid!r} is for the second-order solver; the smooth solver "
+                             "(third-order limits) places its own grid")
         return solve_smooth(robot, path, n_grid=n_grid, constraints=given,
                             torque_rate=torque_rate, jerk=jerk, tau_min=tau_min,
                             tau_max=tau_max, qd_max=qd_max, qdd_max=qdd_max,
