@@ -189,7 +189,10 @@ class SmoothResult(TimeOptimalResult):
             (n_samples, n_joints).
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        lo, hi = self.sample(t - delta), self.sample(t + delta)
+        return self._rates_from(self.sample(t - delta), self.sample(t + delta), delta)
+
+    def _rates_from(self, lo: Trajectory, hi: Trajectory, delta: float) -> dict[str, np.ndarray]:
+        """:meth:`rates` from the samples at ``t - delta`` and ``t + delta``."""
         out = {"jerk": (cast(np.ndarray, hi.qdd) - cast(np.ndarray, lo.qdd)) / (2 * delta)}
         fv = self.robot.friction.viscous if self.friction else 0.0
 
@@ -215,9 +218,10 @@ class SmoothResult(TimeOptimalResult):
             |lo|)`` over the samples and joints of :meth:`rates` (0 where that kind of
             limit is not among :attr:`third_order`).
         """
-        t = dt * np.arange(int(np.ceil(self.duration / dt - 1e-9)) + 1)
-        t = np.minimum(t, self.duration)
-        vals = self.rates(t)
+        return self._rate_excess(self.rates(_resampling(self.duration, dt)))
+
+    def _rate_excess(self, vals: dict[str, np.ndarray]) -> dict[str, float]:
+        """:meth:`rate_violation` of the values of :meth:`rates`."""
         out = {"torque rate": 0.0, "jerk": 0.0}
         for con in self.third_order:
             key = "jerk" if isinstance(con, JointJerkLimit) else "torque rate"
@@ -347,18 +351,29 @@ def solve_smooth(robot: Robot, path: JointPath, *, n_grid: int = 1000,
     return res
 
 
-def _verified_excess(res: SmoothResult) -> float:
+def _resampling(duration: float, dt: float) -> np.ndarray:
+    """``0, dt, 2 dt, ...`` up to and including ``duration``, shape (K,), s."""
+    t = dt * np.arange(int(np.ceil(duration / dt - 1e-9)) + 1)
+    return np.minimum(t, duration)
+
+
+def _verified_excess(res: SmoothResult, delta: float = 1e-7) -> float:
     """Largest excess over a limit, relative to it, of the result resampled at
-    :data:`VERIFY_DT` with its torques by inverse dynamics (:meth:`SmoothResult.rates`,
-    :meth:`~preshape.timeopt.TimeOptimalResult.max_violation`): independent of the
+    :data:`VERIFY_DT`: torque rate and jerk as :meth:`SmoothResult.rate_violation`, torque
+    (inverse dynamics with the result's friction) and speed at the means of the same two
+    samples ``t ± delta`` (the path is evaluated twice, not four times). Independent of the
     solver's own rows and their finite-difference derivatives."""
-    rates = res.rate_violation(VERIFY_DT)
+    t = _resampling(res.duration, VERIFY_DT)
+    lo, hi = res.sample(t - delta), res.sample(t + delta)
+    rates = res._rate_excess(res._rates_from(lo, hi, delta))
+    q, qd = 0.5 * (lo.q + hi.q), 0.5 * (lo.qd + hi.qd)
+    qdd = 0.5 * (cast(np.ndarray, lo.qdd) + cast(np.ndarray, hi.qdd))
+    tau = res.robot.inverse_dynamics(q, qd, qdd, friction=res.friction)
+    torque = res.torque_violation(Trajectory(t, q, qd, qdd, tau))
     vmax = np.asarray(res.qd_max, dtype=float)
-    speed = 0.0
-    if np.isfinite(vmax).any():
-        qd = np.abs(res.trajectory(VERIFY_DT).qd)[:, np.isfinite(vmax)]
-        speed = max(float(np.max(qd / vmax[np.isfinite(vmax)], initial=0.0)) - 1.0, 0.0)
-    return max(res.max_violation(VERIFY_DT), rates["torque rate"], rates["jerk"], speed)
+    fin = np.isfinite(vmax)
+    speed = max(float(np.max(np.abs(qd[:, fin]) / vmax[fin], initial=0.0)) - 1.0, 0.0)
+    return max(torque, rates["torque rate"], rates["jerk"], speed)
 
 
 def _solve_on(robot: Robot, path: JointPath, n_grid: int, second: list, third: list,
