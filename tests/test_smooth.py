@@ -187,3 +187,10 @@ def test_a_segment_split_down_to_nothing_is_not_a_numpy_error():
     wp = [[0.4815, 2.2944], [-0.8784, 1.3903], [-0.6055, 1.7253], [0.6665, 0.1561]]
     res = timeopt.solve(robot, JointSpline(wp, robot=robot), n_grid=5, friction=True)
     assert res.max_violation(1e-4) <= 1e-6
+
+
+def test_a_warm_start_of_another_problem_is_refused():
+    robot, path = presets.dda(), presets.dda_path()
+    other = timeopt.solve(robot, presets.dda_path_b(), n_grid=100, friction=False)
+    with pytest.raises(InputError, match="warm_start: expected the TimeOptimalResult"):
+        solve_smooth(robot, path, n_grid=100, torque_rate=2000.0, friction=False, warm_start=other)

@@ -319,6 +319,10 @@ def solve_smooth(robot: Robot, path: JointPath, *, n_grid: int = 1000,
             f"path: its second derivative jumps at {where(path, float(breaks[0]))} (a blend "
             "end), where the torque and the joint acceleration jump unless the motion stops; "
             "a torque-rate or jerk limit needs a path with continuous curvature (a spline)")
+    if warm_start is not None and not (isinstance(warm_start, TimeOptimalResult)
+                                       and warm_start.robot is robot and warm_start.path is path):
+        raise InputError("warm_start: expected the TimeOptimalResult of solve() for this robot and "
+                         "this path (the same objects)")
     n, first_error = int(n_grid), None
     cap = min(_VERIFY_GROWTH * int(n_grid), MAX_GRID)
     while True:
