@@ -382,3 +382,23 @@ def test_a_delay_the_model_cannot_take_is_refused_when_the_scenario_loads(tmp_pa
     err = capsys.readouterr().err
     assert "preshape.delay" in err and "PositionServo" in err and err.count("\n") == 1
     assert not (tmp_path / "p.trials.jsonl").exists()       # no plant run happened
+
+
+def test_without_matplotlib_figures_are_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    """The plot extra missing: demo, --plot and --figures say so in one line, exit 2,
+    before planning or running anything."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    for argv, what in ((["demo", "--quick", "--out", str(tmp_path / "d")], "preshape demo"),
+                       (["plan", str(TWO_LINK), "--out", str(tmp_path / "p.csv"), "--plot",
+                         str(tmp_path / "p.png")], "--plot"),
+                       (["learn", str(TWO_LINK), "--out", str(tmp_path / "l.json"), "--figures",
+                         str(tmp_path / "f")], "figures")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert what in err and "preshape[plot]" in err and err.count("\n") == 1
+    assert not (tmp_path / "p.csv").exists() and not (tmp_path / "d" / "results.json").exists()
+    assert not (tmp_path / "l.trials.jsonl").exists()

@@ -267,7 +267,10 @@ def _check_out(path: str, exts=(".csv", ".json"), flag: str = "--out") -> Path:
 
 def _check_plot(path: str | None) -> None:
     if path is not None:
+        from .plotting import require_matplotlib
+
         _check_out(path, (".png",), "--plot")
+        require_matplotlib("--plot")
 
 
 def _plan(args) -> int:
@@ -459,7 +462,10 @@ def _check_log(log: Path, out: Path) -> None:
 def _demo(args) -> int:
     from .demo import run_demo
 
-    _check_out(str(Path(args.out) / "results.json"), (".json",))   # before the 10 s of work
+    from .plotting import require_matplotlib
+
+    _check_out(str(Path(args.out) / "results.json"), (".json",))   # before the 40 s of work
+    require_matplotlib("preshape demo")
     run_demo(Path(args.out), quick=args.quick)
     return 0
 

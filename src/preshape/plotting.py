@@ -2,17 +2,39 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from .exceptions import InputError
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure, SubFigure
 
 
+def require_matplotlib(what: str) -> None:
+    """Refuse, in one line, work that ends in a figure when matplotlib is not installed.
+
+    Parameters
+    ----------
+    what : str
+        What needs it, for the message (e.g. ``"preshape demo"``).
+
+    Raises
+    ------
+    InputError
+        matplotlib cannot be imported (the ``plot`` extra is not installed).
+    """
+    if importlib.util.find_spec("matplotlib") is None:
+        raise InputError(f"{what} draws figures with matplotlib, which is not installed: "
+                         "pip install 'preshape[plot]' (or matplotlib)")
+
+
 def figure(*args: Any, **kwargs: Any) -> Figure:
     """A new matplotlib figure with the Agg backend (no display needed)."""
+    require_matplotlib("a figure")
     import matplotlib
 
     matplotlib.use("Agg", force=False)

@@ -15,6 +15,7 @@ Without it, each command compiles what it needs on first use; :func:`compile_not
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import io
 import os
 import sys
@@ -138,7 +139,9 @@ def main() -> int:
             warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with contextlib.redirect_stderr(io.StringIO()):
-            run_demo(Path(tmp), quick=True, progress=Progress(io.StringIO()))
+            # the figures too where matplotlib is installed (their kernels are cached then)
+            run_demo(Path(tmp), quick=True, progress=Progress(io.StringIO()),
+                     report_files=importlib.util.find_spec("matplotlib") is not None)
     done = "compiled and cached" if notice is not None and notice.fired else "already cached"
     print(f"preshape warmup: kernels {done} in {time.perf_counter() - t0:.1f} s "
           f"({_cache_location()})", file=err)

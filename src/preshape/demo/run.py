@@ -172,7 +172,8 @@ def _learned_case(res, plant, desired, robot, path, *, friction=None, counts=Non
     return run, case
 
 
-def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -> dict:
+def run_demo(out: Path, quick: bool = False, progress: Progress | None = None,
+             report_files: bool = True) -> dict:
     """Run every case, write report, results and figures into ``out``. Returns the results.
 
     Parameters
@@ -183,6 +184,9 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
         Use the quick configuration (:meth:`DemoConfig.make`).
     progress : Progress, optional
         Receives the step lines (default: a new :class:`Progress` on stderr).
+    report_files : bool, optional
+        Write ``report.md`` and the figures (matplotlib); False: ``results.json`` only
+        (what ``preshape warmup`` needs, without the ``plot`` extra).
 
     Returns
     -------
@@ -228,6 +232,9 @@ def run_demo(out: Path, quick: bool = False, progress: Progress | None = None) -
             "runs": runs, "learned": dda["learned"], "cmap": dda["cmap"], "adept": adept["robot"],
             "apath": adept["path"], "adesired": adept["desired"], "ares": adept["ares"]["adept"],
             "nominal": dda["nominal"], "smooth_desired": smooth["desired"], "results": results}
+    if not report_files:
+        say(f"done: {out / 'results.json'}")
+        return results
     say("writing figures and report")
     report.write(out, data)
     say(f"done: {out / 'report.md'}")

@@ -46,6 +46,9 @@ def check_figures(figures: str | os.PathLike) -> Path:
     """
     import tempfile
 
+    from ..plotting import require_matplotlib
+
+    require_matplotlib("figures")
     path = Path(figures)
     if path.exists() and not path.is_dir():
         raise InputError(f"figures {path}: is a file, expected a folder for the cost-map figures")
