@@ -5,8 +5,8 @@ The shipped UR5e-class arm (``preshape/data/ur5e.xml``: MuJoCo position servos u
 ``implicitfast`` integrator at 2 ms, the UR e-Series' 500 Hz) moves its flange along a
 straight line and a circular arc with its orientation fixed, as fast as the planning
 torques (40 % of the actuators' force range) allow with the servo's reference within 95 %
-of the rated joint speeds (pi rad/s; ``docs/scenario.md`` says why). For each path (``examples/scenarios/ur5e_line.toml``,
-``ur5e_arc.toml``) it runs the command line::
+of the rated joint speeds (pi rad/s; ``docs/scenario.md`` says why). For each path
+(``examples/scenarios/ur5e_line.toml``, ``ur5e_arc.toml``) it runs the command line::
 
     preshape plan  SCENARIO --out plan.csv                      # time-optimal along the path
     preshape run   SCENARIO --reference plan.csv --out run0.csv # MuJoCo, no preshaping

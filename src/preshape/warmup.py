@@ -32,7 +32,7 @@ from typing import TextIO
 #: the quick one, which is what ``warmup`` runs). Robots with other kernels (rigid-body
 #: dynamics of 6-joint arms) compile those on top.
 EXPECTED_COMPILE_S = {"plan": 20.0, "run": 40.0, "shape": 5.0, "learn": 50.0, "demo": 80.0,
-                      "warmup": 80.0}
+                      "warmup": 110.0}
 
 
 class _Notice:
@@ -120,8 +120,22 @@ def _cache_location() -> str:
     return os.path.commonpath(sorted(found))
 
 
+def _six_joint() -> None:
+    """Plan and shape the shipped UR5e line: the rigid-body, tool-path and smooth kernels
+    that the planar demo does not use (needs the ``pinocchio`` extra)."""
+    from .controllers import PositionServo
+    from .preshaping import preshape
+    from .scenario import load
+
+    sc = load("builtin:ur5e_line")
+    model = sc.controller_model()
+    if isinstance(model, PositionServo):
+        preshape(sc.desired(), model, robot=sc.robot)
+
+
 def main() -> int:
-    """Run the quick demo silently into a temporary folder, caching every kernel it uses.
+    """Run the quick demo silently into a temporary folder, caching every kernel it uses
+    (and, with the ``pinocchio`` extra, a plan of the shipped six-joint arm).
 
     Prints on stderr one line when compiling starts (with the expected time) and one with
     the elapsed time and the cache's folder.
@@ -142,6 +156,8 @@ def main() -> int:
             # the figures too where matplotlib is installed (their kernels are cached then)
             run_demo(Path(tmp), quick=True, progress=Progress(io.StringIO()),
                      report_files=importlib.util.find_spec("matplotlib") is not None)
+            if importlib.util.find_spec("pinocchio") is not None:
+                _six_joint()
     done = "compiled and cached" if notice is not None and notice.fired else "already cached"
     print(f"preshape warmup: kernels {done} in {time.perf_counter() - t0:.1f} s "
           f"({_cache_location()})", file=err)
