@@ -670,3 +670,19 @@ def test_time_optimal_solve_follows_the_tool_path(ur):
     tau_max = np.asarray(UR_EFFORT, float)
     assert np.all(np.abs(traj.tau) <= tau_max * (1 + 1e-6))
     assert np.any(np.abs(traj.tau) >= 0.99 * tau_max)
+
+
+def test_batched_solve_agrees_with_lapack_and_refuses_a_singular_matrix():
+    from preshape.paths._linalg import solve
+
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(300, 6, 6)) + 3.0 * np.eye(6)
+    b = rng.normal(size=(300, 6))
+    x = solve(A, b)
+    ref = np.linalg.solve(A, b[..., None])[..., 0]
+    assert np.max(np.abs(x - ref)) <= 1e-12 * np.max(np.abs(ref))
+    assert np.max(np.abs(np.einsum("nij,nj->ni", A, x) - b)) <= 1e-12 * np.max(np.abs(b))
+    A[7, :, 2] = 0.0                       # an exactly singular system, as LAPACK reports it
+    with pytest.raises(np.linalg.LinAlgError):
+        solve(A, b)
+    assert solve(A[:0], b[:0]).shape == (0, 6)

@@ -101,6 +101,7 @@ from numpy.typing import ArrayLike
 from ..exceptions import InputError, PathError
 from ..robots.base import Robot, as_samples
 from ..rotations import quaternion_from_matrix, rotvec_from_matrix
+from ._linalg import solve as batched_solve
 from .base import JointPath
 from .curves import Curve, as_path_parameters
 from .orientation import FixedOrientation, Orientation, SlerpOrientation
@@ -138,8 +139,8 @@ def _pose_text(s: float, p: np.ndarray, R: np.ndarray) -> str:
 
 
 def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``A^-1 b`` for batches ``A`` (n, k, k), ``b`` (n, k)."""
-    return np.linalg.solve(A, b[..., None])[..., 0]
+    """``A^-1 b`` for batches ``A`` (n, k, k), ``b`` (n, k) (compiled: :mod:`._linalg`)."""
+    return batched_solve(A, b)
 
 
 class _Targets:
