@@ -19,16 +19,20 @@ Prints, each beside its reference in the same process:
   advised for jerk limits): its tool's largest distance from the path (mm) and its
   duration, beside ours;
 * the preshaped errors with the smooth plan: the DDA's OPT/FRIC (learned gains with the
-  friction model) and the AdeptOne's streamed-setpoint model (learned PD), each against
-  no preshaping of the same plan.
+  friction model and the drive's delay and current lag) and the AdeptOne's
+  streamed-setpoint model (learned PD), each against no preshaping of the same plan.
 
 Last line: JSON with ``duration_ratio_vs_bangbang_dda``, ``max_rate_violation_rel``,
 ``max_jerk_violation_rel``, ``solve_ms_6dof_n1000`` (``solve_cpu_ms_6dof_n1000``,
 ``bangbang_ms_6dof_n1000``, ``load_average_1min`` beside it), ``ruckig_path_deviation_mm``,
 ``ruckig_duration_s``, ``ours_duration_s``, ``ours_path_deviation_mm``,
-``adept_streamed_ratio_smooth``, ``dda_opt_fric_smooth_ratio`` (the paper's cascade model)
-and ``dda_opt_fric_smooth_ratio_delay_modelled`` (its one-sample computation delay in the
-inverse too; ``dda_opt_fric_bangbang_ratio_delay_modelled`` beside it).
+``adept_streamed_ratio_smooth``, ``dda_opt_fric_smooth_ratio`` (learned gains, the
+friction model, and the simulated drive's one-sample delay and 0.5 ms current lag in the
+inverse: :func:`preshape.presets.dda_drive`), and beside it the bang-bang plan the same way
+(``dda_opt_fric_bangbang_ratio_drive_modelled``), both plans with the paper's cascade model
+alone (``*_paper_model``) and with the delay alone (``*_delay_modelled``), and the true
+gains' ratio with and without the encoder's quantization (``dda_smooth_true_gains_ratio``,
+``..._no_quantization``: what the encoder leaves).
 """
 
 from __future__ import annotations
@@ -52,7 +56,8 @@ from preshape.demo.run import smooth_rate  # noqa: E402
 from preshape.learning import LearnOptions, learn  # noqa: E402
 from preshape.paths import ToolPath  # noqa: E402
 from preshape.paths.curves import Line  # noqa: E402
-from preshape.plants import SimulatedPlant  # noqa: E402
+from preshape.plants import SimulatedPlant, Unmodeled  # noqa: E402
+from preshape.preshaping import preshape  # noqa: E402
 from preshape.timeopt import solve, solve_smooth  # noqa: E402
 
 DDA_RATE = float(smooth_rate(presets.DDA_TAU_PLAN))   # 0.1 · 10 N·m / 0.5 ms = 2000 N·m/s
@@ -142,6 +147,23 @@ def _learned_ratio(plant, plan_traj, robot, path, template, *, initial, friction
     return m0, m1
 
 
+def _true_gains_ratio(robot, path, plan_traj, drive: dict, quantized: bool) -> float:
+    """OPT/FRIC's bound: preshaping with the simulated DDA's true gains, friction and drive,
+    mean tracking over no preshaping; the plant with or without its encoder quantization."""
+    plant = presets.dda_plant(robot)
+    counts = presets.DDA_COUNTS_PER_REV if quantized else None
+    if not quantized:
+        um = plant.unmodeled
+        plant = SimulatedPlant(robot, plant.controller, settle=plant.settle, warn=False,
+                               unmodeled=Unmodeled(friction=um.friction, tau_limit=um.tau_limit,
+                                                   current_lag=um.current_lag, delay=um.delay))
+    ref = preshape(plan_traj, plant.controller, friction=presets.dda_friction(), robot=robot, **drive)
+    m0 = metrics.evaluate(plant.run(plan_traj), plan_traj, robot=robot, path=path, counts_per_rev=counts)
+    m1 = metrics.evaluate(plant.run(ref.trajectory), plan_traj, robot=robot, path=path,
+                          counts_per_rev=counts)
+    return m1.mean_tracking_mm / m0.mean_tracking_mm
+
+
 def main() -> int:
     out: dict = {}
     # ---------------------------------------------------------------- the DDA
@@ -193,25 +215,43 @@ def main() -> int:
     # ---------------------------------------------------------------- preshaping
     plant = presets.dda_plant(robot)
     template = DDACascade(kp=np.array(PAPER_INITIAL["kp"]), kv=np.array(PAPER_INITIAL["kv"]))
-    m0, m1 = _learned_ratio(plant, sm.trajectory(1e-4), robot, path, template,
-                            initial=PAPER_INITIAL, friction=presets.dda_friction(),
-                            counts=presets.DDA_COUNTS_PER_REV)
+    dda_kw = {"initial": PAPER_INITIAL, "friction": presets.dda_friction(),
+              "counts": presets.DDA_COUNTS_PER_REV}
+    # OPT/FRIC with the drive the paper's cascade model leaves out in the inverse too: the
+    # host loop's one-sample delay and the current loop's 0.5 ms lag (presets.dda_drive;
+    # the lag's inverse u + T_c u' is what a torque-rate limit keeps finite)
+    drive = presets.dda_drive()
+    m0, m1 = _learned_ratio(plant, sm.trajectory(1e-4), robot, path, template, preshape_kw=drive,
+                            **dda_kw)
     out["dda_opt_fric_smooth_ratio"] = m1.mean_tracking_mm / m0.mean_tracking_mm
-    print(f"DDA smooth plan: NO PS mean tracking {m0.mean_tracking_mm:.3f} mm, OPT/FRIC "
+    print(f"DDA smooth plan: NO PS mean tracking {m0.mean_tracking_mm:.3f} mm, OPT/FRIC with the drive "
+          f"modelled (delay {drive['delay']} sample, current lag {1e3 * drive['current_lag']:g} ms) "
           f"{m1.mean_tracking_mm:.4f} mm (ratio {out['dda_opt_fric_smooth_ratio']:.4f}; budget {BUDGET})")
-    # the simulated DDA's one-sample computation delay (presets.DDA_DELAY), which the paper's
-    # cascade model leaves out, modelled in the inverse (preshape(..., delay=)): with it the
-    # smooth plan's switches matter; beside it the bang-bang plan's OPT/FRIC the same way
-    delay_kw = {"delay": presets.DDA_DELAY}
-    for key, traj in (("dda_opt_fric_smooth_ratio_delay_modelled", sm.trajectory(1e-4)),
-                      ("dda_opt_fric_bangbang_ratio_delay_modelled", bang.trajectory(1e-4))):
-        d0, d1 = _learned_ratio(plant, traj, robot, path, template, initial=PAPER_INITIAL,
-                                friction=presets.dda_friction(), counts=presets.DDA_COUNTS_PER_REV,
-                                preshape_kw=delay_kw)
+    # beside it: the bang-bang plan the same way, each plan with the paper's cascade alone
+    # and with the delay alone, and the floor the encoder leaves (the true gains, the drive
+    # modelled, against the same plant without quantization)
+    rows = (("dda_opt_fric_bangbang_ratio_drive_modelled", bang, drive),
+            ("dda_opt_fric_smooth_ratio_paper_model", sm, None),
+            ("dda_opt_fric_bangbang_ratio_paper_model", bang, None),
+            ("dda_opt_fric_smooth_ratio_delay_modelled", sm, {"delay": drive["delay"]}),
+            ("dda_opt_fric_bangbang_ratio_delay_modelled", bang, {"delay": drive["delay"]}))
+    for key, plan, kw in rows:
+        d0, d1 = _learned_ratio(plant, plan.trajectory(1e-4), robot, path, template, preshape_kw=kw,
+                                **dda_kw)
         out[key] = d1.mean_tracking_mm / d0.mean_tracking_mm
-    print(f"  with the loop's one-sample delay modelled: OPT/FRIC ratio "
-          f"{out['dda_opt_fric_smooth_ratio_delay_modelled']:.4f} (smooth plan), "
-          f"{out['dda_opt_fric_bangbang_ratio_delay_modelled']:.4f} (bang-bang plan)")
+    print("  OPT/FRIC ratio, smooth / bang-bang plan: drive modelled "
+          f"{out['dda_opt_fric_smooth_ratio']:.4f} / "
+          f"{out['dda_opt_fric_bangbang_ratio_drive_modelled']:.4f}, "
+          f"delay alone {out['dda_opt_fric_smooth_ratio_delay_modelled']:.4f} / "
+          f"{out['dda_opt_fric_bangbang_ratio_delay_modelled']:.4f}, the paper's cascade alone "
+          f"{out['dda_opt_fric_smooth_ratio_paper_model']:.4f} / "
+          f"{out['dda_opt_fric_bangbang_ratio_paper_model']:.4f}")
+    for key, quantized in (("dda_smooth_true_gains_ratio", True),
+                           ("dda_smooth_true_gains_ratio_no_quantization", False)):
+        out[key] = _true_gains_ratio(robot, path, sm.trajectory(1e-4), drive, quantized)
+    print(f"  the true gains with the drive modelled: ratio {out['dda_smooth_true_gains_ratio']:.4f}; on "
+          f"the same plant without the encoder's quantization "
+          f"{out['dda_smooth_true_gains_ratio_no_quantization']:.5f} (the floor is the encoder)")
     adept, apath = presets.adept_one(), presets.adept_path()
     ab = solve(adept, apath, n_grid=N, friction=False)
     # the AdeptOne's drive is unknown: the same rule, a tenth of its torque limits per

@@ -402,3 +402,66 @@ def test_without_matplotlib_figures_are_refused_before_any_work(tmp_path, capsys
         assert what in err and "preshape[plot]" in err and err.count("\n") == 1
     assert not (tmp_path / "p.csv").exists() and not (tmp_path / "d" / "results.json").exists()
     assert not (tmp_path / "l.trials.jsonl").exists()
+
+
+def _lag_scenario(tmp_path, name, shape_lag, plant_lag=0.002, budget=3):
+    shape = "" if shape_lag is None else f"current_lag = {shape_lag}\n"
+    text = GOOD.replace("[learn]", f"[plant.unmodeled]\ncurrent_lag = {plant_lag}\n\n[preshape]\n"
+                        f"{shape}controller = {{ type = \"pd\", kp = [2500.0, 1200.0], "
+                        "kv = [60.0, 25.0], dt = 0.001 }\n\n[learn]")
+    return _scenario(tmp_path, text.replace("budget = 10", f"budget = {budget}"), name)
+
+
+def test_shape_inverts_the_scenarios_current_lag(tmp_path, capsys):
+    """[preshape] current_lag (or --current-lag): on a plant whose drive lags its torque by
+    2 ms, the lag-aware reference tracks better than the one that ignores the lag, the
+    learned parameters carry the lag, and a scenario that says otherwise is refused."""
+    scen, blind = _lag_scenario(tmp_path, "lag.toml", 0.002), _lag_scenario(tmp_path, "blind.toml", None)
+    pd = "pd:kp=2500,1200:kv=60,25:dt=0.001"
+    plan = tmp_path / "plan.csv"
+    assert main(["plan", str(scen), "--out", str(plan), "--dt", "0.0001"]) == 0
+    errors = {}
+    for label, sc, extra in (("scenario", scen, []), ("flag", blind, ["--current-lag", "0.002"]),
+                             ("blind", blind, [])):
+        ref, run = tmp_path / f"ref_{label}.csv", tmp_path / f"run_{label}.csv"
+        assert main(["shape", str(plan), "--controller", pd, "--scenario", str(sc), "--out", str(ref),
+                     *extra]) == 0
+        assert main(["run", str(scen), "--reference", str(ref), "--desired", str(plan),
+                     "--out", str(run)]) == 0
+        errors[label] = json.loads((tmp_path / f"run_{label}.metrics.json").read_text())["mean_tracking_mm"]
+    assert errors["scenario"] == errors["flag"]
+    assert errors["scenario"] < 0.5 * errors["blind"]
+    params = tmp_path / "p.json"
+    assert main(["learn", str(scen), "--out", str(params), "--quiet"]) == 0
+    assert json.loads(params.read_text())["current_lag"] == 0.002
+    capsys.readouterr()
+    # learned with the lag, shaped against a scenario without it: refused, the flag named
+    assert main(["shape", str(plan), "--controller", str(params), "--scenario", str(blind),
+                 "--out", str(tmp_path / "r.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "learned with current_lag 0.002" in err and "--current-lag" in err and err.count("\n") == 1
+    for value in ("0", "-1", "nan", "5"):
+        assert main(["shape", str(plan), "--controller", pd, "--current-lag", value,
+                     "--out", str(tmp_path / "r.csv")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"--current-lag {float(value):g}" in err and "(0, 1] s" in err
+    assert not (tmp_path / "r.csv").exists()
+
+
+@pytest.mark.parametrize("value, expected", [("-0.001", "preshape.current_lag"),
+                                             ("2.0", "preshape.current_lag"),
+                                             ('"x"', "preshape.current_lag")])
+def test_a_bad_current_lag_is_named_when_the_scenario_loads(tmp_path, capsys, value, expected):
+    bad = _lag_scenario(tmp_path, "bad.toml", value)
+    assert main(["plan", str(bad), "--out", str(tmp_path / "p.csv")]) == 2
+    err = capsys.readouterr().err
+    assert expected in err and err.count("\n") == 1 and not (tmp_path / "p.csv").exists()
+
+
+def test_a_current_lag_for_the_industrial_model_is_refused(tmp_path, capsys):
+    text = GOOD.replace("[learn]", "[preshape]\ncurrent_lag = 0.001\ncontroller = { type = "
+                        "\"industrial\" }\n\n[learn]")
+    bad = _scenario(tmp_path, text)
+    assert main(["plan", str(bad), "--out", str(tmp_path / "p.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "preshape.current_lag" in err and "not inverted" in err and err.count("\n") == 1

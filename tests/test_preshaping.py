@@ -576,3 +576,79 @@ def test_delay_is_refused_where_it_has_no_meaning():
     for bad in (-1, 1.5, True, "1"):
         with pytest.raises(InputError, match="delay: expected a whole number"):
             preshape(d, PD([400.0], [20.0], dt=1e-3), delay=bad)
+
+
+# ------------------------------------------------- a drive's current-loop lag
+def _quintic_desired(robot, T=1e-3, duration=0.6, dist=(0.9, -1.1)):
+    """A rest-to-rest quintic of the DDA arm, sampled at T / 10, torques by inverse dynamics:
+    its torque has a bounded rate, as a torque-rate-limited plan's."""
+    t = (T / 10) * np.arange(int(round(10 * duration / T)) + 1)
+    s = t / t[-1]
+    dist = np.asarray(dist)
+    q = np.array([0.3, 1.9]) + np.outer(10 * s**3 - 15 * s**4 + 6 * s**5, dist)
+    qd = np.outer((30 * s**2 - 60 * s**3 + 30 * s**4) / t[-1], dist)
+    qdd = np.outer((60 * s - 180 * s**2 + 120 * s**3) / t[-1] ** 2, dist)
+    return Trajectory(t, q, qd, qdd, robot.inverse_dynamics(q, qd, qdd, friction=False))
+
+
+@pytest.mark.parametrize("ctrl", [
+    PD([2190.0, 780.0], [31.0, 4.7], dt=1e-3),
+    DDACascade.paper(),
+], ids=["pd", "dda"])
+def test_lagged_law_commands_the_torque_plus_the_lag_times_its_change(ctrl):
+    """With ``current_lag = T_c`` a held law outputs, per period, the nominal torque's mean
+    plus ``T_c (u_d(t_{k+1}) - u_d(t_k)) / T`` (the mean of ``u_d + T_c u_d'``), with
+    ``u_d`` the piecewise-linear interpolant of the desired torques."""
+    from preshape.presets import dda
+
+    robot = dda()
+    desired = _quintic_desired(robot)
+    lag = 2e-3
+    ref = preshape(desired, ctrl, robot=robot, current_lag=lag)
+    T = ctrl.dt
+    tk = ref.trajectory.t
+    inside = tk + T <= desired.t[-1]
+    for j in range(2):
+        out = _law_residual(ctrl, ref, j) + ref.u[:, j]           # the law's output per period
+        ud = np.interp(np.r_[tk, tk[-1] + T], desired.t, desired.tau[:, j])
+        want = ref.u[:, j] + lag * np.diff(ud) / T
+        assert np.max(np.abs(out - want)[inside]) < 1e-9 * np.max(np.abs(ref.u[:, j]))
+        assert np.max(np.abs(lag * np.diff(ud) / T)) > 0.02 * np.max(np.abs(ref.u[:, j]))  # not trivial
+    assert ref.trajectory.meta["current_lag"] == lag
+
+
+@pytest.mark.parametrize("ctrl, delay", [
+    (PD([2190.0, 780.0], [31.0, 4.7], dt=1e-3), 0),
+    (PD([2190.0, 780.0], [31.0, 4.7]), 0),
+    (DDACascade.paper(), 0),
+    (DDACascade.paper(), 1),
+], ids=["pd", "pd-continuous", "dda", "dda-delay"])
+def test_a_lagging_drive_is_tracked_when_its_lag_is_modelled(ctrl, delay):
+    """On the DDA arm whose drive lags its torque command by 2 ms (``Unmodeled.current_lag``;
+    with one sample of computation delay too in one case, modelled as well), the lag-aware
+    inverse tracks far better than the inverse that ignores the lag. The plant integrates
+    the lag by RK4 substeps: an independent check of the inverse's algebra."""
+    from preshape.plants import simulated
+    from preshape.presets import dda
+
+    robot = dda()
+    desired = _quintic_desired(robot)
+    lag = 2e-3
+    dt = {} if ctrl.dt is not None else {"dt": 1e-3}
+    hold = {} if ctrl.dt is not None else {"hold": "foh"}
+    plant = simulated.SimulatedPlant(robot, ctrl, settle=0.3, q0=desired.q[0], record="true",
+                                     unmodeled=simulated.Unmodeled(current_lag=lag, delay=delay),
+                                     **dt)
+    refs = [preshape(desired, ctrl, robot=robot, delay=delay, current_lag=k, **dt, **hold).trajectory
+            for k in (None, lag)]
+    r_blind, r_aware = plant.run_batch(refs)
+    n = refs[0].n_samples
+    e_blind, e_aware = (_tip_tracking_error(robot, desired, r)[:n].mean() for r in (r_blind, r_aware))
+    assert e_aware < 0.05 * e_blind
+
+
+def test_current_lag_is_refused_unless_a_time_constant():
+    d = linear_joint_desired()
+    for bad in (0.0, -1e-3, np.nan, np.inf, 2.0, True, "1e-3"):
+        with pytest.raises(InputError, match=r"current_lag: expected a time constant in \(0, 1\] s"):
+            preshape(d, PD([400.0], [20.0], dt=1e-3), current_lag=bad)

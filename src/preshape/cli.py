@@ -99,7 +99,12 @@ def _parser() -> argparse.ArgumentParser:
                    "check, the rest torque and the joint names of a ROS 2 file")
     s.add_argument("--delay", type=int, metavar="SAMPLES",
                    help="the controller's computation delay in its samples: its output is applied "
-                        "that many samples late (default: the scenario's [preshape] delay, else 0)")
+                        "that many samples late (default: the scenario's [preshape] delay, else the "
+                        "learned parameters', else 0)")
+    s.add_argument("--current-lag", type=float, metavar="SECONDS",
+                   help="the drive's current loop as a first-order lag, its time constant: the "
+                        "inverse asks for u + T u' (default: the scenario's [preshape] current_lag, "
+                        "else the learned parameters', else none)")
     s.add_argument(
         "--allow-out-of-limits", action="store_true", help="write the reference even if it leaves limits"
     )
@@ -338,7 +343,7 @@ def _run(args) -> int:
 def _shape(args) -> int:
     from .learning.common import keep_unshaped
     from .preshaping import preshape
-    from .scenario import fell_back_joints, learned_delay, parse_controller, parse_friction
+    from .scenario import fell_back_joints, learned_shaping, parse_controller, parse_friction
     from .trajectory import Trajectory
 
     from .exceptions import InputError
@@ -352,21 +357,34 @@ def _shape(args) -> int:
     fr = parse_friction(args.friction, desired.n_joints) if args.friction else None
     keep = fell_back_joints(args.controller, desired.n_joints)
     robot = None
-    learned = learned_delay(args.controller)
-    delay = args.delay if args.delay is not None else (learned or 0)
+    learned = learned_shaping(args.controller)
+    shaping = dict(learned or {})
     if args.scenario:
         from .scenario import load
 
         sc = load(args.scenario)
         robot = sc.robot
-        if args.delay is None:
-            delay = sc.shape_delay()
-            if learned is not None and learned != delay:
-                raise InputError(f"--controller {args.controller}: learned with delay {learned} "
-                                 f"samples, the scenario's [preshape] delay is {delay}; pass --delay")
+        shaping = sc.shaping()
+        for key, flag, unit in (("delay", args.delay, "samples"), ("current_lag", args.current_lag, "s")):
+            if flag is None and learned is not None and key in learned \
+                    and learned[key] != shaping.get(key, 0):
+                raise InputError(f"--controller {args.controller}: learned with {key} {learned[key]:g} "
+                                 f"{unit}, the scenario's [preshape] {key} is {shaping.get(key, 0):g}; "
+                                 f"pass --{key.replace('_', '-')}")
         if robot.n_joints != desired.n_joints:
             raise InputError(f"{args.trajectory}: {desired.n_joints} joints, the robot of "
                              f"{args.scenario} has {robot.n_joints}")
+    if args.delay is not None:
+        shaping["delay"] = args.delay
+    if args.current_lag is not None:
+        from .preshaping.shape import check_current_lag
+
+        try:
+            check_current_lag(args.current_lag)
+        except InputError as exc:
+            raise InputError(f"--current-lag {args.current_lag:g}: "
+                             f"{str(exc).removeprefix('current_lag: ')}") from None
+        shaping["current_lag"] = args.current_lag
     period = ctrl.dt or 1e-3
     if desired.duration / period > MAX_SAMPLES:
         raise InputError(f"{args.trajectory}: lasts {desired.duration:.6g} s, "
@@ -376,7 +394,7 @@ def _shape(args) -> int:
     # an industrial controller model is refused by preshape() itself (an InputError)
     try:
         ref = preshape(desired, cast("LinearController", ctrl), friction=fr, robot=robot,
-                       allow_out_of_limits=args.allow_out_of_limits, delay=delay)
+                       allow_out_of_limits=args.allow_out_of_limits, **shaping)
     except LimitError as exc:
         raise exc.with_opt_in("--allow-out-of-limits") from None
     # learned parameters that did not beat no preshaping on these joints: x_d there
@@ -427,8 +445,7 @@ def _learn(args) -> int:
         sc, log=log, budget=args.budget, identify=args.identify, progress=not args.quiet,
         figures=args.figures, baseline=args.baseline
     )
-    delay = sc.shape_delay()
-    result.to_json(out, extra={"delay": delay} if delay else None)
+    result.to_json(out, extra=sc.shaping() or None)
     print(result.summary())
     print(f"parameters -> {out}; trial log -> {log}")
     return 0

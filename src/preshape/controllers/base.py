@@ -18,5 +18,8 @@ Controller: TypeAlias = PD | PositionServo | PID | DDACascade | TransferFunction
 #: Most samples of computation delay a controller model is given (``preshape(...,
 #: delay=)``) or a simulated plant runs (``Unmodeled.delay``; a scenario's fields).
 MAX_DELAY = 1000
+#: Longest drive current-loop lag a controller model is given (``preshape(...,
+#: current_lag=)``), s.
+MAX_CURRENT_LAG = 1.0
 
-__all__ = ["Controller", "LinearController", "MAX_DELAY"]
+__all__ = ["Controller", "LinearController", "MAX_CURRENT_LAG", "MAX_DELAY"]

@@ -25,6 +25,7 @@ LABELS = {
     "dda_opt_fric": "OPT/FRIC",
     "dda_ident": "IDENT/FRIC (beyond)",
     "dda_opt_fric_delay": "OPT/FRIC, delay modelled (beyond)",
+    "dda_opt_fric_drive": "OPT/FRIC, drive modelled: delay and current lag (beyond)",
     "dda_b_no_ps": "path B: NO PS",
     "dda_transfer": "path B: OPT/FRIC from path A",
     "dda_b_opt": "path B: OPT/FRIC learned on B",

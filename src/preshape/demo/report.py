@@ -34,7 +34,10 @@ def _fmt(v, nd=3):
 
 
 def _pct(v, ref):
-    return f"{100 * v / ref:.1f} %" if ref else "–"
+    if not ref:
+        return "–"
+    p = 100 * v / ref
+    return f"{p:.2f} %" if abs(p) < 1 else f"{p:.1f} %"
 
 
 def _saturation_line(cases: dict) -> str:
@@ -315,9 +318,10 @@ def _smooth_plans(results: dict) -> list[str]:
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     rows = (("DDA", "mean tracking", "mean_tracking_mm",
-             (("bang-bang", d["bang_bang_duration_s"], 1.0, "dda_no_ps", "dda_opt_fric"),
+             (("bang-bang", d["bang_bang_duration_s"], 1.0, "dda_no_ps", "dda_opt_fric",
+               "dda_opt_fric_drive"),
               ("torque rate", d["duration_s"], d["duration_ratio"], "dda_smooth_no_ps",
-               "dda_smooth_opt_fric"))),
+               "dda_smooth_opt_fric", "dda_smooth_opt_fric_drive"))),
             ("AdeptOne", "max tracking", "max_tracking_mm",
              (("bang-bang", a["bang_bang_duration_s"], 1.0, "adept_no_ps", "adept_opt"),
               ("torque rate", a["duration_s"], a["duration_ratio"], "adept_smooth_no_ps",
@@ -326,8 +330,8 @@ def _smooth_plans(results: dict) -> list[str]:
               ("torque rate", a["duration_s"], a["duration_ratio"], "adept_stiff_smooth_no_ps",
                "adept_stiff_smooth_opt"))))
     for robot, what, key, plans in rows:
-        for plan, dur, ratio, c0, c1 in plans:
-            for c in (c0, c1):
+        for plan, dur, ratio, c0, *shaped in plans:
+            for c in (c0, *shaped):
                 m = cases[c]
                 label = LABELS[c.replace("_smooth", "")]
                 lines.append(
@@ -336,6 +340,7 @@ def _smooth_plans(results: dict) -> list[str]:
                     f"{_fmt(m['max_geometric_mm'])} | {_fmt(m['mean_geometric_mm'])} | "
                     f"{_pct(m[key], cases[c0][key])} ({what}) | {m['trials']} |")
     dn, do = cases["dda_smooth_no_ps"], cases["dda_smooth_opt_fric"]
+    dd, bd = cases["dda_smooth_opt_fric_drive"], cases["dda_opt_fric_drive"]
     sn, so = cases["adept_stiff_smooth_no_ps"], cases["adept_stiff_smooth_opt"]
     lines += [
         "",
@@ -344,6 +349,12 @@ def _smooth_plans(results: dict) -> list[str]:
         f"of the bang-bang plan's, and OPT/FRIC leaves "
         f"{_pct(do['mean_tracking_mm'], dn['mean_tracking_mm'])} of it (bang-bang plan: "
         f"{_pct(cases['dda_opt_fric']['mean_tracking_mm'], cases['dda_no_ps']['mean_tracking_mm'])}). "
+        f"With the drive in the inverse as well (`preshape(..., delay={dd['delay']}, "
+        f"current_lag={dd['current_lag']:g})`: the lag's inverse u + T_c u' is a torque ramp on "
+        f"the smooth plan, a pulse at every switch of the bang-bang one) OPT/FRIC leaves "
+        f"{_pct(dd['mean_tracking_mm'], dn['mean_tracking_mm'])} (bang-bang plan: "
+        f"{_pct(bd['mean_tracking_mm'], cases['dda_no_ps']['mean_tracking_mm'])}); what is left is "
+        "mostly the 16-bit encoder's quantization (docs/smooth.md). "
         f"On the AdeptOne's streamed-setpoint model the learned PD leaves "
         f"{_pct(so['max_tracking_mm'], sn['max_tracking_mm'])} of the smooth plan's maximum tracking "
         f"error (bang-bang: "

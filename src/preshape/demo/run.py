@@ -22,7 +22,9 @@ Cases (keys of ``results.json``):
 * beside the paper's rows, the same experiments on a *smooth* plan, the time-optimal
   motion under a joint torque-rate limit from the drive's current loop
   (:func:`smooth_rate`, ``docs/smooth.md``): ``dda_smooth_no_ps``,
-  ``dda_smooth_opt_fric``, ``adept_smooth_no_ps``, ``adept_smooth_opt``,
+  ``dda_smooth_opt_fric``, ``dda_smooth_opt_fric_drive`` (the drive's delay and current
+  lag in the inverse, ``preshape(..., **presets.dda_drive())``; ``dda_opt_fric_drive`` the
+  same on the bang-bang plan), ``adept_smooth_no_ps``, ``adept_smooth_opt``,
   ``adept_stiff_smooth_no_ps``, ``adept_stiff_smooth_opt`` (``results["smooth"]`` has
   the rates and the durations against the bang-bang plans').
 
@@ -388,6 +390,19 @@ def _smooth_cases(cfg: DemoConfig, say: Progress, cases: dict, runs: dict, dda: 
                 baseline=base)
     runs["dda_smooth_opt_fric"], cases["dda_smooth_opt_fric"] = _learned_case(
         res, plant, desired, robot, path, friction=fric, counts=counts)
+    # with the drive the paper's cascade leaves out in the inverse: the host loop's delay
+    # and the current loop's lag, whose inverse u + T_c u' a torque-rate limit keeps
+    # finite; the bang-bang plan beside it
+    drive = presets.dda_drive()
+    for key, des, b in (("dda_opt_fric_drive", dda["desired"], runs["dda_no_ps"]),
+                        ("dda_smooth_opt_fric_drive", desired, base)):
+        say(f"DDA ({'smooth' if des is desired else 'bang-bang'} plan, beyond the paper): OPT/FRIC "
+            f"with the drive modelled (delay {drive['delay']} sample, current lag "
+            f"{1e3 * drive['current_lag']:g} ms)")
+        res_d = learn(plant, des, template, initial=PAPER_INITIAL, budget=cfg.budget, friction=fric,
+                      baseline=b, options=LearnOptions(preshape_kw=drive))
+        runs[key], cases[key] = _learned_case(res_d, plant, des, robot, path, friction=fric,
+                                              counts=counts, preshape_kw=drive, **drive)
     summary = {"dda": _smooth_summary(plan, bang, rate)}
 
     arobot, apath, abang = adept["robot"], adept["path"], adept["plan"]

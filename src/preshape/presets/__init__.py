@@ -37,6 +37,7 @@ from .dda import (
     dda_links,
     dda_path,
     dda_path_b,
+    dda_drive,
     dda_plant,
 )
 from .generic import two_link_arm
@@ -46,4 +47,4 @@ __all__ = ["ADEPT_L1", "ADEPT_L2", "ADEPT_M1", "ADEPT_M2", "ADEPT_PATH_ENDS", "A
            "DDA_PATH_B_POINTS", "DDA_PATH_POINTS", "DDA_TAU_PLAN", "DDA_TAU_REAL",
            "adept_controller", "adept_one", "adept_path", "adept_path_b",
            "adept_stiff_controller", "dda", "dda_friction", "dda_links", "dda_path", "dda_path_b",
-           "dda_plant", "two_link_arm"]
+           "dda_drive", "dda_plant", "two_link_arm"]

@@ -139,6 +139,18 @@ DDA_CURRENT_LAG = 5e-4
 DDA_DELAY = 1
 
 
+def dda_drive() -> dict:
+    """The simulated DDA's drive as the inverse can model it (beyond the paper's cascade).
+
+    Returns
+    -------
+    dict
+        ``preshape()`` keywords: ``delay`` (:data:`DDA_DELAY` samples of the host loop) and
+        ``current_lag`` (:data:`DDA_CURRENT_LAG` s, the driver's current loop).
+    """
+    return {"delay": DDA_DELAY, "current_lag": DDA_CURRENT_LAG}
+
+
 def dda_plant(robot: PlanarArm | None = None) -> SimulatedPlant:
     """The simulated DDA: the cascade of Table 1 with dynamics the planner does not know.
 

@@ -201,8 +201,41 @@ def grid_inputs(desired: Trajectory, T: float, hold: str, tail: float, friction,
         u = u + fr
         if hold == "foh":
             du = du + np.vstack([np.diff(fr, axis=0), np.zeros((1, nj))])
+    step = None
+    if hold == "zoh":   # the change of the applied torque over each period (through_lag)
+        tt = np.r_[t, t[-1] + T]
+        pts = _pl_value(tb, ub, tt)
+        if friction is not None:
+            v = np.zeros((tt.size, nj))
+            inside = tt <= t_end
+            v[inside] = desired.sample(tt[inside]).qd
+            sgn = np.where(np.abs(v) > REST_VELOCITY, np.sign(v), 0.0)
+            pts = pts + friction.coulomb * sgn + friction.viscous * v
+        step = np.diff(pts, axis=0)
     return {"t": t, "T": T, "hold": hold, "u": u, "du": du, "x": x, "xd": xd, "xm": xm,
-            "xdd": xdd, "xbar": xbar}
+            "xdd": xdd, "xbar": xbar, "step": step}
+
+
+def through_lag(inp: dict, lag: float | None) -> dict:
+    """The inverse's inputs for a drive whose torque lags the command by ``lag`` (s).
+
+    A first-order current loop ``T_c tau_a' = tau_c - tau_a`` applies ``u_d`` when it is
+    commanded ``tau_c = u_d + T_c u_d'``. Over a period, ``∫ tau_a = ∫ tau_c - T_c
+    (tau_a(t_{k+1}) - tau_a(t_k))``, so the law is asked for that command's interval mean
+    ``u_k + T_c (u_d(t_{k+1}) - u_d(t_k)) / T`` (``"zoh"``: right in the mean over each
+    period, a held command cannot follow the ramp inside it) or for the command itself
+    (``"foh"``: ``u + T_c u'``, the ramp ``du`` kept, its right limit raised by ``T_c du
+    / T``). Finite for a torque-rate-limited plan; a torque step (a bang-bang switch)
+    becomes a pulse of ``T_c / T`` times the step for one period. ``lag`` None or 0
+    returns ``inp`` itself.
+    """
+    if not lag:
+        return inp
+    out = dict(inp)
+    T = inp["T"]
+    change = inp["du"] if inp["hold"] == "foh" else inp["step"]
+    out["u"] = inp["u"] + float(lag) * change / T
+    return out
 
 
 def ahead(inp: dict, delay: int) -> dict:

@@ -40,12 +40,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..controllers.base import MAX_DELAY, LinearController
+from ..controllers.base import MAX_CURRENT_LAG, MAX_DELAY, LinearController
 from ..controllers.linear import PD, PID, DDACascade, PositionServo, TransferFunction
 from ..exceptions import InputError
 from ..robots.base import Friction, JointLimits, Robot
 from ..trajectory import Trajectory
-from ._grid import ahead, ends_at_rest, grid_inputs, grid_period, rest_torque
+from ._grid import ahead, ends_at_rest, grid_inputs, grid_period, rest_torque, through_lag
 from ._inverse import auto_tail, check_invertible, controller_polynomials, invert_joint
 from ._safety import check_limits, check_settled, safety_report
 from .reference import Reference
@@ -53,7 +53,7 @@ from .reference import Reference
 if TYPE_CHECKING:
     from ..timeopt.result import TimeOptimalResult
 
-__all__ = ["HOLDS", "check_delay", "ends_at_rest", "preshape", "rest_torque"]
+__all__ = ["HOLDS", "check_current_lag", "check_delay", "ends_at_rest", "preshape", "rest_torque"]
 
 #: How the nominal torque is held on the grid (module docstring).
 HOLDS = ("zoh", "foh")
@@ -65,7 +65,8 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
              friction: Friction | None = None, robot: Robot | None = None,
              limits: JointLimits | None = None,
              accept_range: ArrayLike | None = None, allow_out_of_limits: bool = False,
-             tail: float | None = None, oversample: int = 10, delay: int = 0) -> Reference:
+             tail: float | None = None, oversample: int = 10, delay: int = 0,
+             current_lag: float | None = None) -> Reference:
     """Preshape a desired trajectory for a controller model (Shiller & Chang 1995, eq. 9, 31-36).
 
     Parameters
@@ -117,6 +118,18 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
         Exact for the delay it is given; the first ``delay`` samples of the motion are
         out of the reference's reach. PD, PID, DDACascade and discrete TransferFunction
         only.
+    current_lag : float, optional
+        The drive's current loop as a first-order lag between the commanded and the
+        applied torque, time constant in s (the plant side is
+        :class:`~preshape.plants.Unmodeled` ``current_lag``). The inverse then asks the law
+        for the lag's inverse ``u_d + T_c u_d'`` instead of ``u_d`` (friction included): its
+        interval mean ``u_k + T_c (u_d(t_{k+1}) - u_d(t_k)) / T`` for ``"zoh"`` (exact in
+        the mean over each period; a held command cannot follow the ramp inside it), the
+        ramp itself for ``"foh"``. The command stays near ``u_d`` for a
+        torque-rate-limited plan (:func:`~preshape.timeopt.solve_smooth`: at most ``T_c``
+        times the rate away); a bang-bang switch becomes a one-period pulse of ``T_c / T``
+        times the step, which a torque-limited drive clips. Composes with ``delay`` (the
+        lag is inverted first, then the command is asked for ``delay`` samples early).
 
     Returns
     -------
@@ -154,6 +167,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
     desired = _as_trajectory(desired, controller, dt, oversample)
     nj = _check_arguments(desired, controller, hold, friction)
     check_delay(delay, controller)
+    check_current_lag(current_lag)
     T = grid_period(desired, controller, dt)
     polys = [controller_polynomials(controller, j, T) for j in range(nj)]
     for j, p in enumerate(polys):
@@ -165,7 +179,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
     elif not (np.isfinite(tail) and tail >= 0):
         raise InputError(f"tail: expected a duration >= 0 s, got {tail}")
     inp = grid_inputs(desired, T, hold, tail, friction, robot)
-    law_inputs = ahead(inp, int(delay))
+    law_inputs = ahead(through_lag(inp, current_lag), int(delay))
     z = np.empty_like(inp["x"])
     zd = np.empty_like(z)
     how = []
@@ -178,6 +192,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
     meta = {"kind": "preshaped reference", "controller": type(controller).__name__,
             "dt": T, "hold": hold, "t_desired_end": float(desired.t[-1]),
             **({"delay": int(delay)} if delay else {}),
+            **({"current_lag": float(current_lag)} if current_lag else {}),
             # the robot rests at x_d(0) under the reference x_d(0) before the run: the
             # inverses start from zero state (e_{-1} = 0, controllers.linear). Under gravity
             # the rest reference would need its own correction, which is not modelled here.
@@ -231,6 +246,27 @@ def check_delay(delay: int, controller: LinearController) -> None:
                          "modelled for the digital PD, PID, DDACascade and TransferFunction laws")
     if delay > MAX_DELAY:
         raise InputError(f"delay: {delay} samples, more than {MAX_DELAY} (MAX_DELAY)")
+
+
+def check_current_lag(current_lag: float | None) -> None:
+    """Refuse a current-loop lag the inverse cannot model.
+
+    Parameters
+    ----------
+    current_lag : float or None
+        Time constant, s (``preshape(..., current_lag=)``); None for none.
+
+    Raises
+    ------
+    InputError
+        ``current_lag`` is not a number in ``(0, MAX_CURRENT_LAG]``.
+    """
+    if current_lag is None:
+        return
+    if isinstance(current_lag, bool) or not isinstance(current_lag, (int, float, np.integer, np.floating)) \
+            or not (np.isfinite(current_lag) and 0 < current_lag <= MAX_CURRENT_LAG):
+        raise InputError(f"current_lag: expected a time constant in (0, {MAX_CURRENT_LAG:g}] s "
+                         f"(MAX_CURRENT_LAG), got {current_lag!r:.60}")
 
 
 def _check_arguments(desired: Trajectory, controller, hold: str, friction) -> int:

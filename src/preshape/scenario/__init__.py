@@ -21,17 +21,17 @@ from .load import SECTIONS, Scenario, load
 __getattr__, __dir__ = lazy_namespace(__name__, {
     "builders": ("build_controller", "build_friction", "build_path", "build_plant", "build_robot"),
     "fields": ("Fields",),
-    "inline": ("fell_back_joints", "learned_delay", "parse_controller", "parse_friction"),
+    "inline": ("fell_back_joints", "learned_shaping", "parse_controller", "parse_friction"),
     "learn": ("learn_scenario",),
 })
 
 if TYPE_CHECKING:
     from .builders import build_controller, build_friction, build_path, build_plant, build_robot
     from .fields import Fields
-    from .inline import fell_back_joints, learned_delay, parse_controller, parse_friction
+    from .inline import fell_back_joints, learned_shaping, parse_controller, parse_friction
     from .learn import learn_scenario
 
 __all__ = ["Fields", "SECTIONS", "Scenario", "build_controller", "build_friction", "build_path",
-           "fell_back_joints", "learned_delay",
+           "fell_back_joints", "learned_shaping",
            "build_plant", "build_robot", "learn_scenario", "load", "parse_controller",
            "parse_friction"]

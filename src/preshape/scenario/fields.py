@@ -18,6 +18,7 @@ from typing import Any, Literal, NoReturn, overload
 import numpy as np
 
 from ..exceptions import ScenarioError
+from ..controllers.base import MAX_CURRENT_LAG as _MAX_CURRENT_LAG
 from ..controllers.base import MAX_DELAY as _MAX_DELAY
 from ..trajectory import MAX_ABS
 
@@ -35,6 +36,9 @@ MAX_SETTLE = 60.0
 #: Most samples of computation delay of a simulated plant or of a preshaped controller
 #: model (:data:`preshape.controllers.base.MAX_DELAY`).
 MAX_DELAY = _MAX_DELAY
+#: Longest drive current-loop lag of a preshaped controller model, s
+#: (:data:`preshape.controllers.base.MAX_CURRENT_LAG`).
+MAX_CURRENT_LAG = _MAX_CURRENT_LAG
 #: Most plant runs of one learning (``budget``).
 MAX_BUDGET = 10_000
 

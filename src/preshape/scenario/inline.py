@@ -14,7 +14,7 @@ from ..exceptions import ScenarioError
 from ..robots.base import Friction
 from ..trajectory import read_text
 from .builders import build_controller, build_friction
-from .fields import MAX_DELAY, Fields
+from .fields import MAX_CURRENT_LAG, MAX_DELAY, Fields
 
 
 def _inline_table(spec: str, what: str) -> dict:
@@ -146,26 +146,36 @@ def fell_back_joints(spec: str, n_joints: int) -> np.ndarray:
     return np.zeros(n_joints, bool)
 
 
-def learned_delay(spec: str) -> int | None:
-    """The computation delay a learned-parameters JSON was learned with (its ``delay``).
+def learned_shaping(spec: str) -> dict | None:
+    """The drive model a learned-parameters JSON was learned with (its ``delay``, samples,
+    and ``current_lag``, s: the ``preshape()`` keywords of the learning).
 
     Parameters
     ----------
     spec : str
-        The ``--controller`` value (only a ``.json`` file can carry ``delay``).
+        The ``--controller`` value (only a ``.json`` file can carry them).
 
     Returns
     -------
-    int or None
-        Samples; None when the specification says nothing (0 is a delay learned without).
+    dict or None
+        The keys the file has; None when the specification is not a JSON file.
     """
     p = Path(spec)
     if not (p.suffix.lower() == ".json" and _is_file(p)):
         return None
-    d = _read_table(p, spec).get("delay")
-    if d is None:
-        return None
-    if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= MAX_DELAY:
-        raise ScenarioError(f"--controller {spec}: delay: expected a whole number of samples in "
-                            f"[0, {MAX_DELAY}], got {d!r:.60}")
-    return d
+    table = _read_table(p, spec)
+    out: dict = {}
+    d = table.get("delay")
+    if d is not None:
+        if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= MAX_DELAY:
+            raise ScenarioError(f"--controller {spec}: delay: expected a whole number of samples in "
+                                f"[0, {MAX_DELAY}], got {d!r:.60}")
+        out["delay"] = d
+    lag = table.get("current_lag")
+    if lag is not None:
+        if isinstance(lag, bool) or not isinstance(lag, (int, float)) or \
+                not (np.isfinite(lag) and 0 < lag <= MAX_CURRENT_LAG):
+            raise ScenarioError(f"--controller {spec}: current_lag: expected a time constant in "
+                                f"(0, {MAX_CURRENT_LAG:g}] s, got {lag!r:.60}")
+        out["current_lag"] = float(lag)
+    return out

@@ -114,9 +114,9 @@ def learn_scenario(sc: Scenario, *, log: str | os.PathLike | None = None,
     desired = sc.desired()
     plant = sc.plant()
     template, initial = _template(spec.kind, spec.names, model, plant, n, spec.initial)
-    delay_kw = _delay_kw(sc)
-    if delay_kw:                     # refused before any plant run
-        check_delay(delay_kw["delay"], template)
+    shaping = sc.shaping() or None
+    if shaping and "delay" in shaping:     # refused before any plant run
+        check_delay(shaping["delay"], template)
     run0 = _baseline(baseline, plant, desired, n)
     if identify:
         run0 = plant.run(desired) if run0 is None else run0
@@ -124,7 +124,7 @@ def learn_scenario(sc: Scenario, *, log: str | os.PathLike | None = None,
     # robot: the default shaper holds its gravity after the motion (rest torque)
     result = learn(plant, desired, template, initial=initial, budget=budget, log=log,
                    friction=spec.friction, robot=sc.robot, choose=spec.choose, baseline=run0,
-                   options=LearnOptions(progress=progress, preshape_kw=delay_kw))
+                   options=LearnOptions(progress=progress, preshape_kw=shaping))
     if figures is not None:
         cost_map_figures(plant, desired, template, result, figures, friction=spec.friction,
                          progress=progress)
@@ -169,9 +169,3 @@ def _template(kind: str, names, model, plant, n: int, initial):
     extra = {} if feedback is None else {"feedback": feedback}
     template = _STRUCTURES[kind](**{name: np.ones(n) for name in names}, dt=plant.dt, **extra)
     return template, "from_run" if initial is None else initial
-
-
-def _delay_kw(sc: Scenario) -> dict | None:
-    """The shaper's ``delay=`` from ``[preshape].delay`` (None when there is none)."""
-    d = sc.shape_delay()
-    return {"delay": d} if d else None

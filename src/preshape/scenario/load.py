@@ -24,7 +24,7 @@ from ..trajectory import MAX_SAMPLES, Trajectory, read_text
 from .builders import (build_controller, build_path, build_plant, build_robot, learn_spec,
                        robot_joint_names)
 from .builtin import scenario_path
-from .fields import MAX_DELAY, MAX_DT, MAX_N_GRID, MIN_DT, Fields, nearest
+from .fields import MAX_CURRENT_LAG, MAX_DELAY, MAX_DT, MAX_N_GRID, MIN_DT, Fields, nearest
 from .planning import plan_constraints
 
 #: Largest scenario file read, bytes.
@@ -157,24 +157,30 @@ class Scenario:
         f = Fields(self.shape_table, "preshape", self.source)
         c = f.sub("controller", required=True)
         ctrl = build_controller(c, self.robot.n_joints, self.dt)
-        _shape_delay(f)
+        _shaping(f)
         f.check_unknown()
         return ctrl
 
-    def shape_delay(self) -> int:
-        """The controller's computation delay, samples (``[preshape].delay``, default 0):
-        ``delay=`` of :func:`~preshape.preshaping.preshape`."""
+    def shaping(self) -> dict:
+        """The drive the inverse models (``[preshape].delay`` and ``.current_lag``): the
+        keyword arguments of :func:`~preshape.preshaping.preshape` that are set, ``{}``
+        when none is."""
         if self.shape_table is None:
-            return 0
-        return _shape_delay(Fields(self.shape_table, "preshape", self.source))
+            return {}
+        return _shaping(Fields(self.shape_table, "preshape", self.source))
 
 
-def _check_delay_model(shape: Fields, delay: int, model, learn_table: dict | None) -> None:
-    """``[preshape].delay`` only with a law the inverse can delay: checked before any run."""
+def _check_shaping_model(shape: Fields, shaping: dict, model, learn_table: dict | None) -> None:
+    """``[preshape].delay`` and ``.current_lag`` only with a law the inverse models:
+    checked before any run."""
     from ..preshaping.shape import check_delay   # here: a plan does not load preshaping
 
     if isinstance(model, C.IndustrialController):
-        shape.fail("delay", "the industrial controller model is not inverted; no delay applies")
+        key = next(iter(shaping))
+        shape.fail(key, f"the industrial controller model is not inverted; no {key} applies")
+    delay = shaping.get("delay", 0)
+    if not delay:
+        return
     try:
         check_delay(delay, model)
     except InputError as exc:
@@ -185,8 +191,9 @@ def _check_delay_model(shape: Fields, delay: int, model, learn_table: dict | Non
                             "is modelled for the digital pd, pid and dda_cascade structures")
 
 
-def _shape_delay(f: Fields) -> int:
-    """``[preshape].delay``: a whole number of controller samples in ``[0, MAX_DELAY]``.
+def _shaping(f: Fields) -> dict:
+    """``[preshape].delay`` (a whole number of controller samples in ``[0, MAX_DELAY]``)
+    and ``[preshape].current_lag`` (s, in ``(0, MAX_CURRENT_LAG]``).
 
     Parameters
     ----------
@@ -195,10 +202,17 @@ def _shape_delay(f: Fields) -> int:
 
     Returns
     -------
-    int
-        The delay, samples (0 when the field is missing).
+    dict
+        ``delay`` (samples) when not 0, ``current_lag`` (s) when given.
     """
-    return f.num("delay", 0, integer=True, nonneg=True, hi=MAX_DELAY)
+    out: dict = {}
+    delay = f.num("delay", 0, integer=True, nonneg=True, hi=MAX_DELAY)
+    if delay:
+        out["delay"] = delay
+    lag = f.num_or_none("current_lag", positive=True, hi=MAX_CURRENT_LAG, unit="s")
+    if lag is not None:
+        out["current_lag"] = lag
+    return out
 
 
 def load(path: str | Path) -> Scenario:
@@ -250,9 +264,9 @@ def load(path: str | Path) -> Scenario:
         model = None
         if shape is not None:
             model = build_controller(shape.sub("controller", required=True), robot.n_joints, dt)
-            delay = _shape_delay(shape)
-            if delay:
-                _check_delay_model(shape, delay, model, raw.get("learn"))
+            shaping = _shaping(shape)
+            if shaping:
+                _check_shaping_model(shape, shaping, model, raw.get("learn"))
             shape.check_unknown()
         limits = plan_constraints(plan, robot, model)
         plan.check_unknown()
