@@ -20,13 +20,16 @@ Prints, each beside its reference in the same process:
   duration, beside ours;
 * the preshaped errors with the smooth plan: the DDA's OPT/FRIC (learned gains with the
   friction model and the drive's delay and current lag) and the AdeptOne's
-  streamed-setpoint model (learned PD), each against no preshaping of the same plan.
+  streamed-setpoint model (learned PD, the reference sent one setpoint update early), each
+  against no preshaping of the same plan.
 
 Last line: JSON with ``duration_ratio_vs_bangbang_dda``, ``max_rate_violation_rel``,
 ``max_jerk_violation_rel``, ``solve_ms_6dof_n1000`` (``solve_cpu_ms_6dof_n1000``,
 ``bangbang_ms_6dof_n1000``, ``load_average_1min`` beside it), ``ruckig_path_deviation_mm``,
 ``ruckig_duration_s``, ``ours_duration_s``, ``ours_path_deviation_mm``,
-``adept_streamed_ratio_smooth``, ``dda_opt_fric_smooth_ratio`` (learned gains, the
+``adept_streamed_ratio_smooth`` (learned PD with the reference sent one 16 ms setpoint
+update early, ``transport_delay``; beside it the bang-bang plan's and both plans' learned PD
+alone, ``*_pd_only``), ``dda_opt_fric_smooth_ratio`` (learned gains, the
 friction model, and the simulated drive's one-sample delay and 0.5 ms current lag in the
 inverse: :func:`preshape.presets.dda_drive`), and beside it the bang-bang plan the same way
 (``dda_opt_fric_bangbang_ratio_drive_modelled``), both plans with the paper's cascade model
@@ -258,14 +261,28 @@ def main() -> int:
     # current-loop time constant of 0.5 ms (as the DDA's; the demo's rows use the same)
     arate = smooth_rate(adept.limits.tau_max)
     asm = solve_smooth(adept, apath, n_grid=N, torque_rate=arate, friction=False, warm_start=ab)
-    aplant = SimulatedPlant(adept, presets.adept_stiff_controller(adept), settle=0.2, warn=False)
-    a0, a1 = _learned_ratio(aplant, asm.trajectory(1e-4), adept, apath,
-                            PD(kp=np.ones(2), kv=np.ones(2), dt=1e-3), initial="from_run",
-                            choose="task")
-    out["adept_streamed_ratio_smooth"] = a1.max_tracking_mm / a0.max_tracking_mm
-    print(f"AdeptOne streamed model, smooth plan (x{asm.duration / ab.duration:.4f} of bang-bang): "
-          f"max tracking {a0.max_tracking_mm:.2f} mm without preshaping, {a1.max_tracking_mm:.2f} mm "
-          f"learned (ratio {out['adept_streamed_ratio_smooth']:.3f})")
+    actrl = presets.adept_stiff_controller(adept)
+    aplant = SimulatedPlant(adept, actrl, settle=0.2, warn=False)
+    # learned PD with the reference sent one setpoint update early (the interface's delay,
+    # known to whoever streams to it), and beside it the learned PD alone, on both plans
+    sent = {"transport_delay": actrl.setpoint_delay * actrl.update_period}
+    for key, plan, kw in (("adept_streamed_ratio_smooth", asm, sent),
+                          ("adept_streamed_ratio_bangbang", ab, sent),
+                          ("adept_streamed_ratio_smooth_pd_only", asm, None),
+                          ("adept_streamed_ratio_bangbang_pd_only", ab, None)):
+        a0, a1 = _learned_ratio(aplant, plan.trajectory(1e-4), adept, apath,
+                                PD(kp=np.ones(2), kv=np.ones(2), dt=1e-3), initial="from_run",
+                                choose="task", preshape_kw=kw)
+        out[key] = a1.max_tracking_mm / a0.max_tracking_mm
+        if key == "adept_streamed_ratio_smooth":
+            print(f"AdeptOne streamed model, smooth plan (x{asm.duration / ab.duration:.4f} of bang-bang): "
+                  f"max tracking {a0.max_tracking_mm:.2f} mm without preshaping, {a1.max_tracking_mm:.2f} mm "
+                  f"learned PD with the reference sent {1e3 * sent['transport_delay']:g} ms early (ratio "
+                  f"{out[key]:.3f})")
+    print(f"  ratio smooth / bang-bang plan: sent early {out['adept_streamed_ratio_smooth']:.3f} / "
+          f"{out['adept_streamed_ratio_bangbang']:.3f}; learned PD alone "
+          f"{out['adept_streamed_ratio_smooth_pd_only']:.3f} / "
+          f"{out['adept_streamed_ratio_bangbang_pd_only']:.3f}")
     print(json.dumps({k: float(v) for k, v in out.items()}))
     return 0
 

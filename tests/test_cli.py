@@ -465,3 +465,41 @@ def test_a_current_lag_for_the_industrial_model_is_refused(tmp_path, capsys):
     assert main(["plan", str(bad), "--out", str(tmp_path / "p.csv")]) == 2
     err = capsys.readouterr().err
     assert "preshape.current_lag" in err and "not inverted" in err and err.count("\n") == 1
+
+
+def test_shape_sends_the_reference_ahead_of_the_interfaces_transport_delay(tmp_path, capsys):
+    """[preshape] transport_delay (or --transport-delay): a plant whose industrial controller
+    takes its setpoints streamed one 16 ms update behind tracks the reference sent 16 ms
+    early better than the plain one; learned parameters carry the delay."""
+    plant = ('[plant.controller]\ntype = "pd"\nkp = [2500.0, 1200.0]\nkv = [60.0, 25.0]\ndt = 0.001\n')
+    assert plant in GOOD
+    shape = ('[preshape]\n{sent}controller = {{ type = "pd", kp = [2500.0, 1200.0], kv = [60.0, 25.0], '
+             'dt = 0.001 }}\n\n[learn]')
+    text = GOOD.replace(plant, '[plant.controller]\ntype = "industrial"\nmodel = "stiff"\n'
+                        'setpoint_delay = 1\ndt = 0.001\n').replace("budget = 10", "budget = 3")
+    scen = _scenario(tmp_path, text.replace("[learn]", shape.format(sent="transport_delay = 0.016\n")),
+                     "sent.toml")
+    blind = _scenario(tmp_path, text.replace("[learn]", shape.format(sent="")), "blind.toml")
+    pd = "pd:kp=2500,1200:kv=60,25:dt=0.001"
+    plan = tmp_path / "plan.csv"
+    assert main(["plan", str(scen), "--out", str(plan), "--dt", "0.0001"]) == 0
+    errors = {}
+    for label, sc, extra in (("scenario", scen, []), ("flag", blind, ["--transport-delay", "0.016"]),
+                             ("blind", blind, [])):
+        ref, run = tmp_path / f"ref_{label}.csv", tmp_path / f"run_{label}.csv"
+        assert main(["shape", str(plan), "--controller", pd, "--scenario", str(sc), "--out", str(ref),
+                     *extra]) == 0
+        assert main(["run", str(scen), "--reference", str(ref), "--desired", str(plan),
+                     "--out", str(run)]) == 0
+        errors[label] = json.loads((tmp_path / f"run_{label}.metrics.json").read_text())["max_tracking_mm"]
+    assert errors["scenario"] == errors["flag"]
+    assert errors["scenario"] < 0.5 * errors["blind"]
+    params = tmp_path / "p.json"
+    assert main(["learn", str(scen), "--out", str(params), "--quiet"]) == 0
+    assert json.loads(params.read_text())["transport_delay"] == 0.016
+    capsys.readouterr()
+    assert main(["shape", str(plan), "--controller", pd, "--transport-delay", "0.0155",
+                 "--out", str(tmp_path / "r.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--transport-delay 0.0155" in err and "whole number" in err
+    assert not (tmp_path / "r.csv").exists()

@@ -652,3 +652,60 @@ def test_current_lag_is_refused_unless_a_time_constant():
     for bad in (0.0, -1e-3, np.nan, np.inf, 2.0, True, "1e-3"):
         with pytest.raises(InputError, match=r"current_lag: expected a time constant in \(0, 1\] s"):
             preshape(d, PD([400.0], [20.0], dt=1e-3), current_lag=bad)
+
+
+# ------------------------------------- an interface's transport delay on the reference
+def test_a_transport_delay_sends_the_reference_early():
+    """``transport_delay = m T``: the reference is the one without it advanced by m samples,
+    the last sample held; z, u and the desired motion stay on the controller's time."""
+    d = linear_joint_desired()
+    ctrl = PD([400.0], [20.0], dt=1e-3)
+    plain = preshape(d, ctrl)
+    sent = preshape(d, ctrl, transport_delay=0.016)
+    a, b = plain.trajectory, sent.trajectory
+    np.testing.assert_array_equal(b.t, a.t)
+    np.testing.assert_array_equal(b.q[:-16], a.q[16:])
+    np.testing.assert_array_equal(b.qd[:-16], a.qd[16:])
+    np.testing.assert_array_equal(b.q[-16:], np.repeat(a.q[-1:], 16, axis=0))
+    np.testing.assert_array_equal(sent.z, plain.z)
+    assert b.meta["transport_delay"] == 0.016 and "transport_delay" not in a.meta
+
+
+def test_a_transport_delay_is_refused_unless_whole_periods_within_the_cap():
+    d = linear_joint_desired()
+    ctrl = PD([400.0], [20.0], dt=1e-3)
+    with pytest.raises(InputError, match=r"transport_delay: 0.0155 s is not a whole number of the "
+                                         r"reference's 0.001 s periods"):
+        preshape(d, ctrl, transport_delay=0.0155)
+    for bad in (-1e-3, np.nan, np.inf, 1.5, True, "0.016"):
+        with pytest.raises(InputError, match=r"transport_delay: expected a duration in \[0, 1\] s"):
+            preshape(d, ctrl, transport_delay=bad)
+
+
+def test_streamed_setpoints_are_tracked_when_the_reference_is_sent_one_update_early():
+    """The AdeptOne's stiff PID with 16 ms setpoints streamed one update behind (a plant
+    model of :mod:`preshape.controllers.industrial`): the reference sent 16 ms early (a PD
+    model so stiff that ``z`` is nil, so only the advance acts) cuts the tracking error of
+    a quintic motion about four times; the advance by three updates makes it worse."""
+    from preshape.plants import simulated
+    from preshape.presets import adept_one, adept_stiff_controller
+
+    robot = adept_one()
+    T = 1e-3
+    t = (T / 10) * np.arange(3001)
+    s = t / t[-1]
+    dist = np.array([0.6, -0.8])
+    q = np.array([-0.5, 1.2]) + np.outer(10 * s**3 - 15 * s**4 + 6 * s**5, dist)
+    qd = np.outer((30 * s**2 - 60 * s**3 + 30 * s**4) / t[-1], dist)
+    qdd = np.outer((60 * s - 180 * s**2 + 120 * s**3) / t[-1] ** 2, dist)
+    desired = Trajectory(t, q, qd, qdd, robot.inverse_dynamics(q, qd, qdd, friction=False))
+    ctrl = adept_stiff_controller(robot)
+    assert ctrl.setpoint_delay == 1 and ctrl.update_period == 0.016
+    plant = simulated.SimulatedPlant(robot, ctrl, settle=0.2, q0=desired.q[0], record="true", warn=False)
+    stiff = PD([1e12, 1e12], [1e9, 1e9], dt=T)
+    refs = [preshape(desired, stiff, robot=robot, transport_delay=L).trajectory for L in (0.0, 0.016, 0.048)]
+    n = refs[0].n_samples
+    e_plain, e_early, e_wrong = (_tip_tracking_error(robot, desired, r)[:n].max()
+                                 for r in plant.run_batch(refs))
+    assert e_early < 0.4 * e_plain          # measured 0.28: the stiff PID's own lag is left
+    assert e_wrong > 2 * e_early

@@ -105,6 +105,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="the drive's current loop as a first-order lag, its time constant: the "
                         "inverse asks for u + T u' (default: the scenario's [preshape] current_lag, "
                         "else the learned parameters', else none)")
+    s.add_argument("--transport-delay", type=float, metavar="SECONDS",
+                   help="the robot interface applies the reference this late (streamed setpoints "
+                        "one update behind: the update period): the reference is sent this early "
+                        "(default: the scenario's [preshape] transport_delay, else the learned "
+                        "parameters', else 0)")
     s.add_argument(
         "--allow-out-of-limits", action="store_true", help="write the reference even if it leaves limits"
     )
@@ -365,7 +370,8 @@ def _shape(args) -> int:
         sc = load(args.scenario)
         robot = sc.robot
         shaping = sc.shaping()
-        for key, flag, unit in (("delay", args.delay, "samples"), ("current_lag", args.current_lag, "s")):
+        for key, flag, unit in (("delay", args.delay, "samples"), ("current_lag", args.current_lag, "s"),
+                                ("transport_delay", args.transport_delay, "s")):
             if flag is None and learned is not None and key in learned \
                     and learned[key] != shaping.get(key, 0):
                 raise InputError(f"--controller {args.controller}: learned with {key} {learned[key]:g} "
@@ -385,6 +391,15 @@ def _shape(args) -> int:
             raise InputError(f"--current-lag {args.current_lag:g}: "
                              f"{str(exc).removeprefix('current_lag: ')}") from None
         shaping["current_lag"] = args.current_lag
+    if args.transport_delay is not None:
+        from .preshaping.shape import check_transport_delay
+
+        try:
+            check_transport_delay(args.transport_delay, ctrl.dt)
+        except InputError as exc:
+            raise InputError(f"--transport-delay {args.transport_delay:g}: "
+                             f"{str(exc).removeprefix('transport_delay: ')}") from None
+        shaping["transport_delay"] = args.transport_delay
     period = ctrl.dt or 1e-3
     if desired.duration / period > MAX_SAMPLES:
         raise InputError(f"{args.trajectory}: lasts {desired.duration:.6g} s, "

@@ -21,5 +21,8 @@ MAX_DELAY = 1000
 #: Longest drive current-loop lag a controller model is given (``preshape(...,
 #: current_lag=)``), s.
 MAX_CURRENT_LAG = 1.0
+#: Longest transport delay of a robot interface a reference is sent ahead of
+#: (``preshape(..., transport_delay=)``), s.
+MAX_TRANSPORT_DELAY = 1.0
 
-__all__ = ["Controller", "LinearController", "MAX_CURRENT_LAG", "MAX_DELAY"]
+__all__ = ["Controller", "LinearController", "MAX_CURRENT_LAG", "MAX_DELAY", "MAX_TRANSPORT_DELAY"]

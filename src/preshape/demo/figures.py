@@ -34,6 +34,7 @@ LABELS = {
     "adept_table3": "PS with the paper's Table 3 gains (as SI)",
     "adept_stiff_no_ps": "other model (stiff, streamed): NO PS",
     "adept_stiff_opt": "other model (stiff, streamed): OPT (learned PD)",
+    "adept_stiff_opt_sent": "other model (stiff, streamed): OPT, reference sent one update early (beyond)",
 }
 DDA_CASES = ["dda_no_ps", "dda_ps", "dda_opt", "dda_ps_fric", "dda_opt_fric"]
 

@@ -192,6 +192,7 @@ def _adept_errors(results: dict) -> list[str]:
     lines: list[str] = []
     an, ao = cases["adept_no_ps"], cases["adept_opt"]
     sn, so, at3 = cases["adept_stiff_no_ps"], cases["adept_stiff_opt"], cases["adept_table3"]
+    ss = cases["adept_stiff_opt_sent"]
     pa, pb = paper["adept_no_ps"], paper["adept_opt"]
     amp = results["adept"]["amplifier_limit_nm"]
     lines += [
@@ -210,7 +211,7 @@ def _adept_errors(results: dict) -> list[str]:
         "sent the trajectory first) and interpolated linearly at 1 ms. Its structure is inferred from "
         "the paper's result: a PD inverse leads the reference by ∫u dt / Kv, each joint's momentum over "
         "Kv, so it removes an error that is momentum over a velocity gain;",
-        "- **the other model** (last two rows): a stiff 10 Hz PID taking the setpoints streamed, one "
+        "- **the other model** (last three rows): a stiff 10 Hz PID taking the setpoints streamed, one "
         "update behind — a 16 ms transport delay —, the same motors, amplifiers unlimited (limited at "
         "the preset's torques its derivative kicks are clipped at every update).",
         "",
@@ -223,7 +224,8 @@ def _adept_errors(results: dict) -> list[str]:
     ]
     none: dict = {}                           # the paper gives no numbers for a case
     for c, p, ref in (("adept_no_ps", pa, an), ("adept_opt", pb, an), ("adept_table3", none, an),
-                      ("adept_stiff_no_ps", none, sn), ("adept_stiff_opt", none, sn)):
+                      ("adept_stiff_no_ps", none, sn), ("adept_stiff_opt", none, sn),
+                      ("adept_stiff_opt_sent", none, sn)):
         m = cases[c]
         lines.append(
             f"| {LABELS[c]} | {_fmt(m['max_tracking_mm'])} | {_fmt(m['mean_tracking_mm'])} | "
@@ -258,6 +260,13 @@ def _adept_errors(results: dict) -> list[str]:
         "the lowest tool-point ∫|p_d − p|² dt, never above no preshaping's)"
         + (f". On the other model, learning says: {'; '.join(so['learning_messages'])}"
            if so.get("learning_messages") else "") + ".",
+        "",
+        "Beyond the paper: the interface's delay is known to whoever streams to it (one update of "
+        f"{1e3 * ss['transport_delay']:g} ms here), and a reference sent that much early "
+        f"(`preshape(..., transport_delay={ss['transport_delay']:g})`) with learned PD gains on top "
+        f"leaves {_pct(ss['max_tracking_mm'], sn['max_tracking_mm'])} of the maximum tracking error "
+        f"({_fmt(ss['max_tracking_mm'])} mm, geometric {_fmt(ss['max_geometric_mm'])} mm max, "
+        f"{ss['trials']} plant runs; the last row).",
         "",
     ]
     return lines
@@ -326,9 +335,10 @@ def _smooth_plans(results: dict) -> list[str]:
              (("bang-bang", a["bang_bang_duration_s"], 1.0, "adept_no_ps", "adept_opt"),
               ("torque rate", a["duration_s"], a["duration_ratio"], "adept_smooth_no_ps",
                "adept_smooth_opt"),
-              ("bang-bang", a["bang_bang_duration_s"], 1.0, "adept_stiff_no_ps", "adept_stiff_opt"),
+              ("bang-bang", a["bang_bang_duration_s"], 1.0, "adept_stiff_no_ps", "adept_stiff_opt",
+               "adept_stiff_opt_sent"),
               ("torque rate", a["duration_s"], a["duration_ratio"], "adept_stiff_smooth_no_ps",
-               "adept_stiff_smooth_opt"))))
+               "adept_stiff_smooth_opt", "adept_stiff_smooth_opt_sent"))))
     for robot, what, key, plans in rows:
         for plan, dur, ratio, c0, *shaped in plans:
             for c in (c0, *shaped):
@@ -342,6 +352,7 @@ def _smooth_plans(results: dict) -> list[str]:
     dn, do = cases["dda_smooth_no_ps"], cases["dda_smooth_opt_fric"]
     dd, bd = cases["dda_smooth_opt_fric_drive"], cases["dda_opt_fric_drive"]
     sn, so = cases["adept_stiff_smooth_no_ps"], cases["adept_stiff_smooth_opt"]
+    ss, sb = cases["adept_stiff_smooth_opt_sent"], cases["adept_stiff_no_ps"]
     lines += [
         "",
         f"The DDA's plan is {100 * (d['duration_ratio'] - 1):.2f} % longer; without preshaping its "
@@ -360,8 +371,11 @@ def _smooth_plans(results: dict) -> list[str]:
         f"error (bang-bang: "
         f"{_pct(cases['adept_stiff_opt']['max_tracking_mm'], cases['adept_stiff_no_ps']['max_tracking_mm'])})"
         + ("; a torque ramp the current loop follows is still far faster than the 16 ms setpoints, "
-           "and no PD inverse removes their transport delay."
-           if so["max_tracking_mm"] > 0.5 * sn["max_tracking_mm"] else "."),
+           "and no PD inverse removes their transport delay"
+           if so["max_tracking_mm"] > 0.5 * sn["max_tracking_mm"] else "")
+        + f". With the reference sent one update early the learned PD leaves "
+        f"{_pct(ss['max_tracking_mm'], sn['max_tracking_mm'])} (bang-bang: "
+        f"{_pct(cases['adept_stiff_opt_sent']['max_tracking_mm'], sb['max_tracking_mm'])}).",
         "",
     ]
     return lines

@@ -13,7 +13,9 @@ Cases (keys of ``results.json``):
   ``adept_table3`` (preshaped with the paper's Table 3 gains read as SI); and the other
   model of the black box, ``adept_stiff_no_ps`` / ``adept_stiff_opt`` (a stiff PID with
   the setpoints streamed one update behind: the paper's no-preshaping observations, but
-  a 16 ms transport delay that a PD model cannot preshape away);
+  a 16 ms transport delay that a PD model cannot preshape away; beyond the paper,
+  ``adept_stiff_opt_sent``: learned PD with the reference sent one update early,
+  ``preshape(..., transport_delay=0.016)``);
 * beyond the paper: ``dda_ident`` (identification from one run + refinement),
   ``dda_opt_fric_delay`` (OPT/FRIC with the host loop's computation delay in the
   inverse, ``preshape(..., delay=1)``) and ``dda_transfer`` (parameters learned on the
@@ -25,7 +27,8 @@ Cases (keys of ``results.json``):
   ``dda_smooth_opt_fric``, ``dda_smooth_opt_fric_drive`` (the drive's delay and current
   lag in the inverse, ``preshape(..., **presets.dda_drive())``; ``dda_opt_fric_drive`` the
   same on the bang-bang plan), ``adept_smooth_no_ps``, ``adept_smooth_opt``,
-  ``adept_stiff_smooth_no_ps``, ``adept_stiff_smooth_opt`` (``results["smooth"]`` has
+  ``adept_stiff_smooth_no_ps``, ``adept_stiff_smooth_opt``, ``adept_stiff_smooth_opt_sent``
+  (``results["smooth"]`` has
   the rates and the durations against the bang-bang plans').
 
 Outputs in the directory: ``report.md``, ``results.json`` and the figures (see
@@ -345,6 +348,8 @@ def _adept_cases(cfg: DemoConfig, say: Progress, cases: dict, runs: dict) -> dic
         ares[key] = learn(aplant, adesired, atemplate, initial="from_run", budget=cfg.budget,
                           baseline=abase, robot=adept, choose="task")
         runs[f"{key}_opt"], cases[f"{key}_opt"] = _learned_case(ares[key], aplant, adesired, adept, apath)
+        _sent_early_case(cfg, say, cases, runs, f"{key}_opt_sent", what, ctrl, aplant, adesired, abase,
+                         adept, apath)
         if key == "adept":
             say("AdeptOne: preshaping with the paper's Table 3 gains (read as SI)")
             t3 = PD(kp=np.asarray(PAPER_TABLE3["kp"]), kv=np.asarray(PAPER_TABLE3["kv"]), dt=cfg.dt)
@@ -355,6 +360,22 @@ def _adept_cases(cfg: DemoConfig, say: Progress, cases: dict, runs: dict) -> dic
                                           warnings=[str(w.message) for w in caught])
     return {"robot": adept, "path": apath, "plan": aplan, "desired": adesired, "amp": amp,
             "ares": ares}
+
+
+def _sent_early_case(cfg, say, cases, runs, key, what, ctrl, plant, desired, base, robot, path) -> None:
+    """Beyond the paper: learned PD gains with the reference sent one setpoint update early
+    (``preshape(..., transport_delay=)``), for a model whose setpoints are streamed one
+    update behind; nothing for buffered setpoints."""
+    L = ctrl.setpoint_delay * ctrl.update_period
+    if not L:
+        return
+    say(f"AdeptOne ({what}, beyond the paper): learned PD with the reference sent {1e3 * L:g} ms "
+        f"early (budget {cfg.budget})")
+    kw = {"transport_delay": L}
+    res = learn(plant, desired, PD(kp=np.ones(2), kv=np.ones(2), dt=cfg.dt), initial="from_run",
+                budget=cfg.budget, baseline=base, robot=robot, choose="task",
+                options=LearnOptions(preshape_kw=kw))
+    runs[key], cases[key] = _learned_case(res, plant, desired, robot, path, preshape_kw=kw, **kw)
 
 
 def _adept_models(adept) -> tuple:
@@ -422,6 +443,8 @@ def _smooth_cases(cfg: DemoConfig, say: Progress, cases: dict, runs: dict, dda: 
                      baseline=abase, robot=arobot, choose="task")
         runs[f"{key}_smooth_opt"], cases[f"{key}_smooth_opt"] = _learned_case(
             ares, aplant, adesired, arobot, apath)
+        _sent_early_case(cfg, say, cases, runs, f"{key}_smooth_opt_sent", what, ctrl, aplant, adesired,
+                         abase, arobot, apath)
     return {"summary": summary, "desired": {"dda": desired, "adept": adesired}}
 
 

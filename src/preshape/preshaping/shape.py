@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..controllers.base import MAX_CURRENT_LAG, MAX_DELAY, LinearController
+from ..controllers.base import MAX_CURRENT_LAG, MAX_DELAY, MAX_TRANSPORT_DELAY, LinearController
 from ..controllers.linear import PD, PID, DDACascade, PositionServo, TransferFunction
 from ..exceptions import InputError
 from ..robots.base import Friction, JointLimits, Robot
@@ -53,7 +53,8 @@ from .reference import Reference
 if TYPE_CHECKING:
     from ..timeopt.result import TimeOptimalResult
 
-__all__ = ["HOLDS", "check_current_lag", "check_delay", "ends_at_rest", "preshape", "rest_torque"]
+__all__ = ["HOLDS", "check_current_lag", "check_delay", "check_transport_delay", "ends_at_rest",
+           "preshape", "rest_torque"]
 
 #: How the nominal torque is held on the grid (module docstring).
 HOLDS = ("zoh", "foh")
@@ -66,7 +67,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
              limits: JointLimits | None = None,
              accept_range: ArrayLike | None = None, allow_out_of_limits: bool = False,
              tail: float | None = None, oversample: int = 10, delay: int = 0,
-             current_lag: float | None = None) -> Reference:
+             current_lag: float | None = None, transport_delay: float = 0.0) -> Reference:
     """Preshape a desired trajectory for a controller model (Shiller & Chang 1995, eq. 9, 31-36).
 
     Parameters
@@ -130,6 +131,16 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
         times the rate away); a bang-bang switch becomes a one-period pulse of ``T_c / T``
         times the step, which a torque-limited drive clips. Composes with ``delay`` (the
         lag is inverted first, then the command is asked for ``delay`` samples early).
+    transport_delay : float
+        The robot interface's delay on the reference, s: it applies each sample that much
+        late (streamed setpoints interpolated one update behind: the update period; the
+        plant side is :class:`~preshape.controllers.IndustrialController`
+        ``setpoint_delay``). The reference is then sent that much early, ``y(t_k + L)`` at
+        ``t_k``, the last sample held; ``z``, ``u`` and the report stay on the controller's
+        own time. A whole number of grid periods, at most :data:`MAX_TRANSPORT_DELAY`. Where
+        the controller model is a PD standing in for an unknown one, this is the part of
+        the unknown controller a PD cannot represent (Shiller & Chang 1995, sec. 5.6: the
+        AdeptOne's 16 ms setpoints).
 
     Returns
     -------
@@ -168,6 +179,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
     nj = _check_arguments(desired, controller, hold, friction)
     check_delay(delay, controller)
     check_current_lag(current_lag)
+    check_transport_delay(transport_delay)
     T = grid_period(desired, controller, dt)
     polys = [controller_polynomials(controller, j, T) for j in range(nj)]
     for j, p in enumerate(polys):
@@ -189,10 +201,14 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
     y = inp["x"] + z
     yd = inp["xd"] + zd
     t = inp["t"]
+    ahead_periods = check_transport_delay(transport_delay, T)
+    if ahead_periods:
+        y, yd = _sent_early(y, ahead_periods), _sent_early(yd, ahead_periods)
     meta = {"kind": "preshaped reference", "controller": type(controller).__name__,
             "dt": T, "hold": hold, "t_desired_end": float(desired.t[-1]),
             **({"delay": int(delay)} if delay else {}),
             **({"current_lag": float(current_lag)} if current_lag else {}),
+            **({"transport_delay": float(transport_delay)} if ahead_periods else {}),
             # the robot rests at x_d(0) under the reference x_d(0) before the run: the
             # inverses start from zero state (e_{-1} = 0, controllers.linear). Under gravity
             # the rest reference would need its own correction, which is not modelled here.
@@ -267,6 +283,47 @@ def check_current_lag(current_lag: float | None) -> None:
             or not (np.isfinite(current_lag) and 0 < current_lag <= MAX_CURRENT_LAG):
         raise InputError(f"current_lag: expected a time constant in (0, {MAX_CURRENT_LAG:g}] s "
                          f"(MAX_CURRENT_LAG), got {current_lag!r:.60}")
+
+
+def check_transport_delay(transport_delay: float, T: float | None = None) -> int:
+    """Refuse a transport delay the reference cannot be sent ahead of; its grid periods.
+
+    Parameters
+    ----------
+    transport_delay : float
+        s (``preshape(..., transport_delay=)``).
+    T : float, optional
+        The reference's grid period, s: the delay must be a whole number of them (not
+        checked without it).
+
+    Returns
+    -------
+    int
+        The delay in grid periods (0 without ``T``).
+
+    Raises
+    ------
+    InputError
+        ``transport_delay`` is not a number in ``[0, MAX_TRANSPORT_DELAY]``, or not a whole
+        number of periods.
+    """
+    L = transport_delay
+    if isinstance(L, bool) or not isinstance(L, (int, float, np.integer, np.floating)) \
+            or not (np.isfinite(L) and 0 <= L <= MAX_TRANSPORT_DELAY):
+        raise InputError(f"transport_delay: expected a duration in [0, {MAX_TRANSPORT_DELAY:g}] s "
+                         f"(MAX_TRANSPORT_DELAY), got {L!r:.60}")
+    if T is None or not L:
+        return 0
+    m = round(float(L) / T)
+    if abs(m * T - L) > 1e-9 * max(float(L), T):
+        raise InputError(f"transport_delay: {float(L):g} s is not a whole number of the reference's "
+                         f"{T:g} s periods")
+    return int(m)
+
+
+def _sent_early(v: np.ndarray, m: int) -> np.ndarray:
+    """``v`` (n, n_joints) advanced by ``m`` samples, the last one held."""
+    return np.concatenate([v[m:], np.repeat(v[-1:], min(m, len(v)), axis=0)])[:len(v)]
 
 
 def _check_arguments(desired: Trajectory, controller, hold: str, friction) -> int:

@@ -20,6 +20,7 @@ import numpy as np
 from ..exceptions import ScenarioError
 from ..controllers.base import MAX_CURRENT_LAG as _MAX_CURRENT_LAG
 from ..controllers.base import MAX_DELAY as _MAX_DELAY
+from ..controllers.base import MAX_TRANSPORT_DELAY as _MAX_TRANSPORT_DELAY
 from ..trajectory import MAX_ABS
 
 __all__ = ["Fields", "MAX_ABS", "MAX_BUDGET", "MAX_DELAY", "MAX_DT", "MAX_N_GRID", "MAX_SETTLE",
@@ -39,6 +40,9 @@ MAX_DELAY = _MAX_DELAY
 #: Longest drive current-loop lag of a preshaped controller model, s
 #: (:data:`preshape.controllers.base.MAX_CURRENT_LAG`).
 MAX_CURRENT_LAG = _MAX_CURRENT_LAG
+#: Longest transport delay of a robot interface a reference is sent ahead of, s
+#: (:data:`preshape.controllers.base.MAX_TRANSPORT_DELAY`).
+MAX_TRANSPORT_DELAY = _MAX_TRANSPORT_DELAY
 #: Most plant runs of one learning (``budget``).
 MAX_BUDGET = 10_000
 

@@ -14,7 +14,7 @@ from ..exceptions import ScenarioError
 from ..robots.base import Friction
 from ..trajectory import read_text
 from .builders import build_controller, build_friction
-from .fields import MAX_CURRENT_LAG, MAX_DELAY, Fields
+from .fields import MAX_CURRENT_LAG, MAX_DELAY, MAX_TRANSPORT_DELAY, Fields
 
 
 def _inline_table(spec: str, what: str) -> dict:
@@ -148,7 +148,7 @@ def fell_back_joints(spec: str, n_joints: int) -> np.ndarray:
 
 def learned_shaping(spec: str) -> dict | None:
     """The drive model a learned-parameters JSON was learned with (its ``delay``, samples,
-    and ``current_lag``, s: the ``preshape()`` keywords of the learning).
+    ``current_lag`` and ``transport_delay``, s: the ``preshape()`` keywords of the learning).
 
     Parameters
     ----------
@@ -178,4 +178,11 @@ def learned_shaping(spec: str) -> dict | None:
             raise ScenarioError(f"--controller {spec}: current_lag: expected a time constant in "
                                 f"(0, {MAX_CURRENT_LAG:g}] s, got {lag!r:.60}")
         out["current_lag"] = float(lag)
+    sent = table.get("transport_delay")
+    if sent is not None:
+        if isinstance(sent, bool) or not isinstance(sent, (int, float)) or \
+                not (np.isfinite(sent) and 0 <= sent <= MAX_TRANSPORT_DELAY):
+            raise ScenarioError(f"--controller {spec}: transport_delay: expected a duration in "
+                                f"[0, {MAX_TRANSPORT_DELAY:g}] s, got {sent!r:.60}")
+        out["transport_delay"] = float(sent)
     return out

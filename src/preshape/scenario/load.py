@@ -24,7 +24,8 @@ from ..trajectory import MAX_SAMPLES, Trajectory, read_text
 from .builders import (build_controller, build_path, build_plant, build_robot, learn_spec,
                        robot_joint_names)
 from .builtin import scenario_path
-from .fields import MAX_CURRENT_LAG, MAX_DELAY, MAX_DT, MAX_N_GRID, MIN_DT, Fields, nearest
+from .fields import (MAX_CURRENT_LAG, MAX_DELAY, MAX_DT, MAX_N_GRID, MAX_TRANSPORT_DELAY, MIN_DT, Fields,
+                     nearest)
 from .planning import plan_constraints
 
 #: Largest scenario file read, bytes.
@@ -162,21 +163,22 @@ class Scenario:
         return ctrl
 
     def shaping(self) -> dict:
-        """The drive the inverse models (``[preshape].delay`` and ``.current_lag``): the
-        keyword arguments of :func:`~preshape.preshaping.preshape` that are set, ``{}``
-        when none is."""
+        """The drive and interface the inverse models (``[preshape].delay``,
+        ``.current_lag``, ``.transport_delay``): the keyword arguments of
+        :func:`~preshape.preshaping.preshape` that are set, ``{}`` when none is."""
         if self.shape_table is None:
             return {}
         return _shaping(Fields(self.shape_table, "preshape", self.source))
 
 
 def _check_shaping_model(shape: Fields, shaping: dict, model, learn_table: dict | None) -> None:
-    """``[preshape].delay`` and ``.current_lag`` only with a law the inverse models:
-    checked before any run."""
+    """``[preshape].delay`` and ``.current_lag`` only with a law the inverse models
+    (``transport_delay``, the interface's, with any): checked before any run."""
     from ..preshaping.shape import check_delay   # here: a plan does not load preshaping
 
-    if isinstance(model, C.IndustrialController):
-        key = next(iter(shaping))
+    law_keys = [k for k in shaping if k != "transport_delay"]
+    if isinstance(model, C.IndustrialController) and law_keys:
+        key = law_keys[0]
         shape.fail(key, f"the industrial controller model is not inverted; no {key} applies")
     delay = shaping.get("delay", 0)
     if not delay:
@@ -192,8 +194,9 @@ def _check_shaping_model(shape: Fields, shaping: dict, model, learn_table: dict 
 
 
 def _shaping(f: Fields) -> dict:
-    """``[preshape].delay`` (a whole number of controller samples in ``[0, MAX_DELAY]``)
-    and ``[preshape].current_lag`` (s, in ``(0, MAX_CURRENT_LAG]``).
+    """``[preshape].delay`` (a whole number of controller samples in ``[0, MAX_DELAY]``),
+    ``[preshape].current_lag`` (s, in ``(0, MAX_CURRENT_LAG]``) and
+    ``[preshape].transport_delay`` (s, in ``[0, MAX_TRANSPORT_DELAY]``).
 
     Parameters
     ----------
@@ -203,7 +206,8 @@ def _shaping(f: Fields) -> dict:
     Returns
     -------
     dict
-        ``delay`` (samples) when not 0, ``current_lag`` (s) when given.
+        ``delay`` (samples) and ``transport_delay`` (s) when not 0, ``current_lag`` (s)
+        when given.
     """
     out: dict = {}
     delay = f.num("delay", 0, integer=True, nonneg=True, hi=MAX_DELAY)
@@ -212,6 +216,9 @@ def _shaping(f: Fields) -> dict:
     lag = f.num_or_none("current_lag", positive=True, hi=MAX_CURRENT_LAG, unit="s")
     if lag is not None:
         out["current_lag"] = lag
+    sent = f.num("transport_delay", 0.0, nonneg=True, hi=MAX_TRANSPORT_DELAY, unit="s")
+    if sent:
+        out["transport_delay"] = sent
     return out
 
 
