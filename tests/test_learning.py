@@ -779,3 +779,33 @@ def test_learn_scenario_default_structure_follows_the_preshape_model_else_pd():
     sc = scenario.load(ex / "mujoco_two_link.toml")        # [preshape] servo
     sc.learn_table = {"budget": 2}
     assert type(learn_scenario(sc, progress=False).controller) is ctl.PositionServo
+
+
+def test_adept_streamed_setpoints_learned_pd_with_the_reference_sent_one_update_early():
+    """The stiff PID with streamed setpoints: the transport delay a PD model cannot
+    represent is the interface's, one 16 ms update. With the reference sent that much
+    early (``preshape(..., transport_delay=)`` through ``preshape_kw``), the learned PD cuts
+    the max tracking error by more than 90 % (the learned PD alone leaves most of it, test
+    above),
+    every joint preshaped."""
+    from preshape import presets, timeopt
+    from preshape.metrics import evaluate
+    from preshape.plants.simulated import SimulatedPlant
+    from preshape.presets import adept_stiff_controller
+
+    robot, path = presets.adept_one(), presets.adept_path()
+    desired = timeopt.solve(robot, path, n_grid=400, friction=False).trajectory(DT / 10)
+    ctrl = adept_stiff_controller(robot)
+    plant = SimulatedPlant(robot, ctrl, settle=0.2, warn=False)
+    base = plant.run(desired)
+    kw = {"transport_delay": ctrl.setpoint_delay * ctrl.update_period}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PreshapeWarning)
+        res = learn(plant, desired, ctl.PD(kp=np.ones(2), kv=np.ones(2), dt=DT), initial="from_run",
+                    budget=10, baseline=base, robot=robot, choose="task",
+                    options=LearnOptions(progress=False, preshape_kw=kw))
+    m0 = evaluate(base, desired, robot=robot, path=path)
+    m = evaluate(plant.run(res.reference(desired, preshape_kw=kw, robot=robot)), desired, robot=robot,
+                 path=path)
+    assert m.max_tracking_mm < 0.1 * m0.max_tracking_mm
+    assert not np.any(res.fell_back)
