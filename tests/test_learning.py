@@ -786,8 +786,7 @@ def test_adept_streamed_setpoints_learned_pd_with_the_reference_sent_one_update_
     represent is the interface's, one 16 ms update. With the reference sent that much
     early (``preshape(..., transport_delay=)`` through ``preshape_kw``), the learned PD cuts
     the max tracking error by more than 90 % (the learned PD alone leaves most of it, test
-    above),
-    every joint preshaped."""
+    above), every joint preshaped."""
     from preshape import presets, timeopt
     from preshape.metrics import evaluate
     from preshape.plants.simulated import SimulatedPlant
