@@ -16,7 +16,8 @@ Every case below is a *nonsense* input, and every one must be refused:
   ``MAX_DT``, a motion, reference or settle time of more than ``MAX_SAMPLES`` samples, a
   magnitude above ``MAX_ABS`` (``1e300``), a delay above ``MAX_DELAY`` samples, a
   current lag that needs more than ``MAX_SUBSTEPS`` substeps (the hang of
-  ``current_lag = 1e-9``);
+  ``current_lag = 1e-9``), a shaper's current lag or transport delay above 1 s, a
+  transport delay that is not whole periods of the reference;
 * a fraction where a whole number belongs (``elbow = 1.5``, ``n_grid = 10.5``);
 * a value of the wrong type at any depth (a string, list or table for a number, a number
   for a string, list or table, true/false for a number, null for an array);
@@ -193,6 +194,7 @@ SIM_FIELDS = {
     "plant.unmodeled.friction.coulomb": VNONNEG,
     "preshape": TABLE, "preshape.controller": TABLE, "preshape.controller.type": CHOICE,
     "preshape.controller.kp": VPOS, "preshape.controller.kv": VPOS,
+    "preshape.delay": "delay", "preshape.current_lag": "lag", "preshape.transport_delay": "transport",
     "learn": TABLE, "learn.structure": CHOICE, "learn.budget": "budget", "learn.choose": CHOICE,
     "learn.initial": "initial", "learn.initial.kp": VPOS, "learn.initial.kv": VPOS,
     "learn.friction": TABLE,
@@ -203,6 +205,8 @@ BAD.update({
     "elbow": [1.5, 0, 2, "1", True, NAN, -0.5],
     "fraction": [0.0, -0.5, 1.5, NAN, INF, "x", True, [0.5]],
     "delay": [-1, 1.5, 10**9, 1e9, "x", NAN],
+    "lag": [0.0, -1e-3, NAN, INF, 2.0, "x", True, [5e-4]],
+    "transport": [-1e-3, NAN, INF, 1.5, "x", True, [0.016], 0.003],   # 0.003: not whole 2 ms periods
     "budget": [0, 1, -1, 2.5, "x", NAN, 10**12],
     "initial": [5, [1], "bogus", True],
 })

@@ -171,10 +171,19 @@ class Scenario:
         return _shaping(Fields(self.shape_table, "preshape", self.source))
 
 
-def _check_shaping_model(shape: Fields, shaping: dict, model, learn_table: dict | None) -> None:
+def _check_shaping_model(shape: Fields, shaping: dict, model, learn_table: dict | None,
+                         dt: float) -> None:
     """``[preshape].delay`` and ``.current_lag`` only with a law the inverse models
-    (``transport_delay``, the interface's, with any): checked before any run."""
-    from ..preshaping.shape import check_delay   # here: a plan does not load preshaping
+    (``transport_delay``, the interface's, with any, in whole periods of the reference: the
+    controller's, or ``dt`` for a continuous one): checked before any run."""
+    from ..preshaping.shape import check_delay, check_transport_delay  # a plan does not load preshaping
+
+    if "transport_delay" in shaping:
+        period = getattr(model, "dt", None) or dt
+        try:
+            check_transport_delay(shaping["transport_delay"], period)
+        except InputError as exc:
+            shape.fail("transport_delay", str(exc).removeprefix("transport_delay: "))
 
     law_keys = [k for k in shaping if k != "transport_delay"]
     if isinstance(model, C.IndustrialController) and law_keys:
@@ -273,7 +282,7 @@ def load(path: str | Path) -> Scenario:
             model = build_controller(shape.sub("controller", required=True), robot.n_joints, dt)
             shaping = _shaping(shape)
             if shaping:
-                _check_shaping_model(shape, shaping, model, raw.get("learn"))
+                _check_shaping_model(shape, shaping, model, raw.get("learn"), dt)
             shape.check_unknown()
         limits = plan_constraints(plan, robot, model)
         plan.check_unknown()
