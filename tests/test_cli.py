@@ -336,6 +336,25 @@ def test_learning_a_scenario_shapes_with_its_delay(tmp_path, monkeypatch):
     assert seen["preshape_kw"] is None
 
 
+def test_learn_figures_shape_their_runs_as_the_learning_did(tmp_path, monkeypatch):
+    """The cost maps of ``learn --figures`` run references shaped with the scenario's
+    [preshape] delay, as the learning's trials were."""
+    import preshape.learning.studies as st
+    from preshape import scenario
+
+    seen = []
+
+    def spy(*args, options=None, **kw):
+        seen.append(None if options is None else options.preshape_kw)
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(st, "cost_map", spy)
+    sc = scenario.load(_delay_scenario(tmp_path, "d1.toml", 1))
+    with pytest.raises(RuntimeError, match="stop here"):
+        scenario.learn_scenario(sc, budget=2, progress=False, figures=tmp_path / "figs")
+    assert seen == [{"delay": 1}]
+
+
 def _delay_scenario(tmp_path, name, delay, plant_delay=1):
     text = GOOD.replace("[learn]", f"[plant.unmodeled]\ndelay = {plant_delay}\n\n[preshape]\n"
                         f"delay = {delay}\ncontroller = {{ type = \"pd\", kp = [2500.0, 1200.0], "

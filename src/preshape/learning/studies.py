@@ -395,7 +395,8 @@ def choose_structure(plant: Plant, desired: Trajectory, candidates: Sequence[Str
 
 def cost_map_figures(plant: Plant, desired: Trajectory, structure: Structure,
                      result: LearningResult, figures: str | os.PathLike, *,
-                     friction: Friction | None = None, progress: bool = True) -> None:
+                     friction: Friction | None = None, progress: bool = True,
+                     options: LearnOptions | None = None) -> None:
     """A cost map per joint around ``result.params`` (``preshape learn --figures``).
 
     13 x 13 plant runs per joint, 1/4 to 4 times the learned (Kp, Kv), with the search
@@ -418,6 +419,9 @@ def cost_map_figures(plant: Plant, desired: Trajectory, structure: Structure,
         Friction model added to the nominal torques.
     progress : bool
         One line per map on stderr.
+    options : LearnOptions, optional
+        The shaper of the learning (``shaper``, ``preshape_kw``: e.g. a ``delay``), so that
+        the maps' runs are shaped as its trials were.
     """
     out = Path(figures)
     out.mkdir(parents=True, exist_ok=True)
@@ -428,7 +432,8 @@ def cost_map_figures(plant: Plant, desired: Trajectory, structure: Structure,
             print(f"learn: cost map of {joint_name(j)} ({len(joints)} maps): {grid.size ** 2} plant "
                   "runs beyond the learning budget", file=sys.stderr, flush=True)
         cm = cost_map(plant, desired, structure, j, result.params["kp"][j] * grid,
-                      result.params["kv"][j] * grid, others=result, friction=friction)
+                      result.params["kv"][j] * grid, others=result, friction=friction,
+                      options=options)
         ax = plot_cost_map(cm, result)
         save_figure(ax.figure, out / f"cost_map_joint{j + 1}.png", dpi=120)
         result.messages.append(f"cost map of {joint_name(j)}: "

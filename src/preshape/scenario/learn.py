@@ -127,7 +127,7 @@ def learn_scenario(sc: Scenario, *, log: str | os.PathLike | None = None,
                    options=LearnOptions(progress=progress, preshape_kw=shaping))
     if figures is not None:
         cost_map_figures(plant, desired, template, result, figures, friction=spec.friction,
-                         progress=progress)
+                         progress=progress, options=LearnOptions(preshape_kw=shaping))
     return result
 
 
