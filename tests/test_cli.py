@@ -423,6 +423,30 @@ def test_without_matplotlib_figures_are_refused_before_any_work(tmp_path, capsys
     assert not (tmp_path / "l.trials.jsonl").exists()
 
 
+def _shaping_field_helps(tmp_path, controller, scen, blind, key, value, metric):
+    """A ``[preshape]`` field ``key = value`` of ``scen`` (absent from ``blind``): shaping a
+    plan against ``scen`` equals shaping it against ``blind`` with the flag, and runs on
+    ``scen``'s plant with ``metric`` (mm) under half the blind reference's; ``learn`` writes
+    the field into the learned parameters. Returns the plan and the parameters files."""
+    plan = tmp_path / "plan.csv"
+    assert main(["plan", str(scen), "--out", str(plan), "--dt", "0.0001"]) == 0
+    errors = {}
+    flag = ["--" + key.replace("_", "-"), str(value)]
+    for label, sc, extra in (("scenario", scen, []), ("flag", blind, flag), ("blind", blind, [])):
+        ref, run = tmp_path / f"ref_{label}.csv", tmp_path / f"run_{label}.csv"
+        assert main(["shape", str(plan), "--controller", controller, "--scenario", str(sc), "--out",
+                     str(ref), *extra]) == 0
+        assert main(["run", str(scen), "--reference", str(ref), "--desired", str(plan),
+                     "--out", str(run)]) == 0
+        errors[label] = json.loads((tmp_path / f"run_{label}.metrics.json").read_text())[metric]
+    assert errors["scenario"] == errors["flag"]
+    assert errors["scenario"] < 0.5 * errors["blind"]
+    params = tmp_path / "p.json"
+    assert main(["learn", str(scen), "--out", str(params), "--quiet"]) == 0
+    assert json.loads(params.read_text())[key] == value
+    return plan, params
+
+
 def _lag_scenario(tmp_path, name, shape_lag, plant_lag=0.002, budget=3):
     shape = "" if shape_lag is None else f"current_lag = {shape_lag}\n"
     text = GOOD.replace("[learn]", f"[plant.unmodeled]\ncurrent_lag = {plant_lag}\n\n[preshape]\n"
@@ -437,22 +461,7 @@ def test_shape_inverts_the_scenarios_current_lag(tmp_path, capsys):
     learned parameters carry the lag, and a scenario that says otherwise is refused."""
     scen, blind = _lag_scenario(tmp_path, "lag.toml", 0.002), _lag_scenario(tmp_path, "blind.toml", None)
     pd = "pd:kp=2500,1200:kv=60,25:dt=0.001"
-    plan = tmp_path / "plan.csv"
-    assert main(["plan", str(scen), "--out", str(plan), "--dt", "0.0001"]) == 0
-    errors = {}
-    for label, sc, extra in (("scenario", scen, []), ("flag", blind, ["--current-lag", "0.002"]),
-                             ("blind", blind, [])):
-        ref, run = tmp_path / f"ref_{label}.csv", tmp_path / f"run_{label}.csv"
-        assert main(["shape", str(plan), "--controller", pd, "--scenario", str(sc), "--out", str(ref),
-                     *extra]) == 0
-        assert main(["run", str(scen), "--reference", str(ref), "--desired", str(plan),
-                     "--out", str(run)]) == 0
-        errors[label] = json.loads((tmp_path / f"run_{label}.metrics.json").read_text())["mean_tracking_mm"]
-    assert errors["scenario"] == errors["flag"]
-    assert errors["scenario"] < 0.5 * errors["blind"]
-    params = tmp_path / "p.json"
-    assert main(["learn", str(scen), "--out", str(params), "--quiet"]) == 0
-    assert json.loads(params.read_text())["current_lag"] == 0.002
+    plan, params = _shaping_field_helps(tmp_path, pd, scen, blind, "current_lag", 0.002, "mean_tracking_mm")
     capsys.readouterr()
     # learned with the lag, shaped against a scenario without it: refused, the flag named
     assert main(["shape", str(plan), "--controller", str(params), "--scenario", str(blind),
@@ -500,22 +509,7 @@ def test_shape_sends_the_reference_ahead_of_the_interfaces_transport_delay(tmp_p
                      "sent.toml")
     blind = _scenario(tmp_path, text.replace("[learn]", shape.format(sent="")), "blind.toml")
     pd = "pd:kp=2500,1200:kv=60,25:dt=0.001"
-    plan = tmp_path / "plan.csv"
-    assert main(["plan", str(scen), "--out", str(plan), "--dt", "0.0001"]) == 0
-    errors = {}
-    for label, sc, extra in (("scenario", scen, []), ("flag", blind, ["--transport-delay", "0.016"]),
-                             ("blind", blind, [])):
-        ref, run = tmp_path / f"ref_{label}.csv", tmp_path / f"run_{label}.csv"
-        assert main(["shape", str(plan), "--controller", pd, "--scenario", str(sc), "--out", str(ref),
-                     *extra]) == 0
-        assert main(["run", str(scen), "--reference", str(ref), "--desired", str(plan),
-                     "--out", str(run)]) == 0
-        errors[label] = json.loads((tmp_path / f"run_{label}.metrics.json").read_text())["max_tracking_mm"]
-    assert errors["scenario"] == errors["flag"]
-    assert errors["scenario"] < 0.5 * errors["blind"]
-    params = tmp_path / "p.json"
-    assert main(["learn", str(scen), "--out", str(params), "--quiet"]) == 0
-    assert json.loads(params.read_text())["transport_delay"] == 0.016
+    plan, _ = _shaping_field_helps(tmp_path, pd, scen, blind, "transport_delay", 0.016, "max_tracking_mm")
     capsys.readouterr()
     assert main(["shape", str(plan), "--controller", pd, "--transport-delay", "0.0155",
                  "--out", str(tmp_path / "r.csv")]) == 2
