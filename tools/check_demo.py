@@ -3,7 +3,9 @@ targets of the demo issue (OPT/FRIC at most 5 % of NO PS mean tracking and 8 % o
 geometric error, the paper's ordering of the DDA cases, AdeptOne learned PD at most 5 % of
 NO PS max tracking); and the smooth (torque-rate-limited) plans' rows: present, every limit
 held at 10 kHz to 1e-6, the DDA's plan at most 3 % longer than bang-bang (issue 13) and its
-OPT/FRIC at most 5 % of that plan's NO PS mean tracking."""
+OPT/FRIC at most 5 % of that plan's NO PS mean tracking; and the rows beyond the paper
+(the DDA's drive, the streamed AdeptOne's interface delay in the inverse): present, no
+worse than without them, the streamed AdeptOne within 20 % of no preshaping."""
 
 import json
 import sys
@@ -14,6 +16,10 @@ ORDER = ["dda_no_ps", "dda_ps", "dda_opt", "dda_ps_fric", "dda_opt_fric"]
 KEYS = ["mean_tracking_mm", "max_tracking_mm", "mean_geometric_mm", "max_geometric_mm", "trials"]
 SMOOTH_CASES = ["dda_smooth_no_ps", "dda_smooth_opt_fric", "adept_smooth_no_ps", "adept_smooth_opt",
                 "adept_stiff_smooth_no_ps", "adept_stiff_smooth_opt"]
+#: beyond the paper: the DDA's drive (delay, current lag) and the streamed AdeptOne's
+#: interface delay (the reference sent early) in the inverse
+BEYOND_CASES = ["dda_opt_fric_delay", "dda_opt_fric_drive", "dda_smooth_opt_fric_drive",
+                "adept_stiff_opt_sent", "adept_stiff_smooth_opt_sent"]
 SMOOTH_KEYS = ["torque_rate_nm_s", "duration_s", "bang_bang_duration_s", "duration_ratio",
                "rate_violation_10khz", "limit_violation_10khz"]
 
@@ -22,7 +28,7 @@ def main(out: str) -> int:
     d = Path(out)
     problems = []
     res = json.loads((d / "results.json").read_text())
-    for c in CASES + SMOOTH_CASES:
+    for c in CASES + SMOOTH_CASES + BEYOND_CASES:
         if c not in res.get("cases", {}):
             problems.append(f"results.json: missing case {c}")
             continue
@@ -46,7 +52,7 @@ def main(out: str) -> int:
         problems.append(f"expected at least 5 figures, got {pngs}")
     for p in problems:
         print("check_demo:", p)
-    print(f"check_demo: {len(CASES) + len(SMOOTH_CASES)} cases, {len(pngs)} figures, "
+    print(f"check_demo: {len(CASES) + len(SMOOTH_CASES) + len(BEYOND_CASES)} cases, {len(pngs)} figures, "
           f"{len(problems)} problems")
     return 1 if problems else 0
 
@@ -95,6 +101,21 @@ def smooth_targets(cases: dict, smooth: dict) -> list[str]:
           "(target <= 5 %)")
     if not q <= 0.05:
         out.append(f"target missed: dda_smooth_opt_fric mean_tracking_mm is {100 * q:.2f} % of NO PS")
+    # what modelling the drive and the interface buys: never worse than without them, and
+    # the streamed AdeptOne within issue 13's aim of 20 % of no preshaping's max tracking
+    for better, than, key in (("dda_smooth_opt_fric_drive", "dda_smooth_opt_fric", "mean_tracking_mm"),
+                              ("adept_stiff_smooth_opt_sent", "adept_stiff_smooth_opt", "max_tracking_mm"),
+                              ("adept_stiff_opt_sent", "adept_stiff_opt", "max_tracking_mm")):
+        a, b = cases[better][key], cases[than][key]
+        print(f"check_demo: {better} {key} {a:.4g} against {than} {b:.4g}")
+        if not a <= b:
+            out.append(f"{better}: {key} {a:.4g} above {than}'s {b:.4g}")
+    for case, base in (("adept_stiff_smooth_opt_sent", "adept_stiff_smooth_no_ps"),
+                       ("adept_stiff_opt_sent", "adept_stiff_no_ps")):
+        r = cases[case]["max_tracking_mm"] / cases[base]["max_tracking_mm"]
+        print(f"check_demo: {case}/{base} max_tracking_mm = {100 * r:.1f} % (aim <= 20 %)")
+        if not r <= 0.2:
+            out.append(f"aim missed: {case} max_tracking_mm is {100 * r:.1f} % of {base}")
     return out
 
 
