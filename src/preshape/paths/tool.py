@@ -60,12 +60,17 @@ more if needed to reach :data:`IK_TOL`; then the exact derivatives above. So ``q
 continuous on the reference branch, and for redundant arms its self-motion is that of
 the (interpolated) ODE solution. All of it is vectorized over the samples except the
 robot's per-sample kinematics calls (three per sample for six joints: pose and Jacobian
-twice, ``J' q'`` once).
+twice, ``J' q'`` once). For a six-joint
+:class:`~preshape.robots.pinocchio_robot.PinocchioRobot` (tool kinematics not overridden)
+Newton and the rates instead run in one compiled pass per sample
+(:meth:`~preshape.robots.rigid_body.RigidBodyDynamics.frame_inverse_kinematics`: the
+same steps, equal to rounding; ``J' q'`` from the world joint axes of the last pass).
 
 Cost (``benchmarks/bench_tool_path.py``, UR5e-like and Franka-like arms through
 Pinocchio): a six-joint table takes about 0.05 ms per node (0.03 s for a 0.8 m path),
 a seven-joint one about 0.4 ms per node (Runge-Kutta is node by node); ``evaluate`` on
-10,000 points takes 0.13-0.2 s, most of it in the per-sample Pinocchio calls.
+10,000 points takes about 0.04 s on the six-joint arm (compiled route) and 0.12 s on the
+seven-joint one, most of it in the per-sample Pinocchio calls.
 
 Checks (when the path is built)
 -------------------------------
@@ -141,6 +146,25 @@ def _pose_text(s: float, p: np.ndarray, R: np.ndarray) -> str:
 def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``A^-1 b`` for batches ``A`` (n, k, k), ``b`` (n, k) (compiled: :mod:`._linalg`)."""
     return batched_solve(A, b)
+
+
+def _tree_kinematics(robot: Robot):
+    """``(dynamics, frame)``: the compiled rigid-body dynamics and the frame whose
+    kinematics are ``robot``'s tool pose kinematics, or None. For a
+    :class:`~preshape.robots.pinocchio_robot.PinocchioRobot` that does not override them."""
+    from ..robots.pinocchio_robot import PinocchioRobot
+    from ..robots.rigid_body import RigidBodyDynamics
+
+    if not isinstance(robot, PinocchioRobot):
+        return None
+    cls = type(robot)
+    for name in ("tool_pose_jacobian", "tool_jacobian_dot_qd"):
+        if getattr(cls, name) is not getattr(PinocchioRobot, name):
+            return None
+    dyn = getattr(robot, "dynamics", None)
+    if not (isinstance(dyn, RigidBodyDynamics) and dyn.n_joints == 6):
+        return None
+    return dyn, int(robot.tool_frame_id)
 
 
 class _Targets:
@@ -271,6 +295,7 @@ class ToolPath(JointPath):
         if length_scale is not None and not (np.isfinite(length_scale) and length_scale > 0):
             raise InputError(f"length_scale: must be a positive length in m, got {length_scale}")
         self._posture_arg = None if posture is None else as_samples("posture", posture, n)[0]
+        self._tree_kinematics = None if self.redundant else _tree_kinematics(robot)
         self._build(length_scale)
 
     # ----------------------------------------------------------------- public
@@ -312,7 +337,12 @@ class ToolPath(JointPath):
         s = as_path_parameters(s, self.length)
         tg = _Targets(self, s)
         q0 = self._hermite(s)
-        q, _, J, res, ok = self._newton(q0, tg, min_steps=1)
+        fast = self._compiled_evaluate(q0, tg)
+        if fast is not None:
+            q, dq, ddq, res = fast
+            ok = res <= IK_TOL
+        else:
+            q, _, J, res, ok = self._newton(q0, tg, min_steps=1)
         jump = np.abs(q - q0).max(axis=1) > BRANCH_TOL if s.size else np.zeros(0, bool)
         if not ok.all() or jump.any():
             i = int(np.argmax(~ok | jump))
@@ -320,8 +350,23 @@ class ToolPath(JointPath):
                             f"{_pose_text(s[i], tg.p[i], tg.R[i])}: pose error {res[i]:.3g} "
                             f"after Newton from the reference table, change "
                             f"{np.abs(q[i] - q0[i]).max():.3g} rad")
-        dq, ddq = self._rates(q, J, tg.v, tg.dv)
+        if fast is None:
+            dq, ddq = self._rates(q, J, tg.v, tg.dv)
         return q, dq, ddq
+
+    def _compiled_evaluate(self, q0: np.ndarray, tg: _Targets):
+        """Newton from ``q0`` and the exact rates in one compiled pass per sample (six-joint
+        arms whose tool kinematics are those of their compiled rigid-body tree, e.g.
+        :class:`~preshape.robots.pinocchio_robot.PinocchioRobot`): ``(q, dq, ddq, res)``
+        as :meth:`_newton` and :meth:`_rates` give them (to rounding), or None (then the
+        vectorized route: other robots, or an exactly singular Jacobian)."""
+        if self._tree_kinematics is None or q0.shape[0] == 0:
+            return None
+        dyn, frame = self._tree_kinematics
+        q, dq, ddq, res, singular = dyn.frame_inverse_kinematics(
+            q0, tg.p, tg.R, tg.v, tg.dv, frame, min_steps=1,
+            max_iter=MAX_NEWTON, tol=IK_TOL, max_step=_MAX_STEP)
+        return None if singular >= 0 else (q, dq, ddq, res)
 
     def tool_points(self, s: ArrayLike) -> np.ndarray:
         """Tool points ``p(s)`` of the curve, shape ``(n_samples, 3)``, m.

@@ -567,127 +567,511 @@ def frame_kinematics_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, 
         k = parent[k]
     chain[:nc] = chain[:nc][::-1].copy()
     for s in range(n):
-        _joint_poses(kind, axis, rot0, trans0, q[s], R, p)
-        for t in range(nc):
-            i = chain[t]
-            j = parent[i]
-            if j < 0:
-                for r in range(3):
-                    pw[i, r] = p[i, r]
-                    for c in range(3):
-                        Rw[i, r, c] = R[i, r, c]
-            else:
-                for r in range(3):
-                    pw[i, r] = pw[j, r] + Rw[j, r, 0] * p[i, 0] + Rw[j, r, 1] * p[i, 1] + \
-                        Rw[j, r, 2] * p[i, 2]
-                    for c in range(3):
-                        Rw[i, r, c] = Rw[j, r, 0] * R[i, 0, c] + Rw[j, r, 1] * R[i, 1, c] + \
-                            Rw[j, r, 2] * R[i, 2, c]
-            if want_acceleration:
-                if j < 0:
-                    vl0 = vl1 = vl2 = va0 = va1 = va2 = 0.0
-                    al0 = al1 = al2 = aa0 = aa1 = aa2 = 0.0
-                else:
-                    vl0, vl1, vl2, va0, va1, va2 = _motion_in_child(
-                        R, p, i, V[j, 0], V[j, 1], V[j, 2], V[j, 3], V[j, 4], V[j, 5])
-                    al0, al1, al2, aa0, aa1, aa2 = _motion_in_child(
-                        R, p, i, A[j, 0], A[j, 1], A[j, 2], A[j, 3], A[j, 4], A[j, 5])
-                w = qd[s, i]
-                sx = axis[i, 0]
-                sy = axis[i, 1]
-                sz = axis[i, 2]
-                if kind[i] == REVOLUTE:
-                    al0 += w * (vl1 * sz - vl2 * sy)
-                    al1 += w * (vl2 * sx - vl0 * sz)
-                    al2 += w * (vl0 * sy - vl1 * sx)
-                    aa0 += w * (va1 * sz - va2 * sy)
-                    aa1 += w * (va2 * sx - va0 * sz)
-                    aa2 += w * (va0 * sy - va1 * sx)
-                    va0 += w * sx
-                    va1 += w * sy
-                    va2 += w * sz
-                else:
-                    al0 += w * (va1 * sz - va2 * sy)
-                    al1 += w * (va2 * sx - va0 * sz)
-                    al2 += w * (va0 * sy - va1 * sx)
-                    vl0 += w * sx
-                    vl1 += w * sy
-                    vl2 += w * sz
-                V[i, 0] = vl0
-                V[i, 1] = vl1
-                V[i, 2] = vl2
-                V[i, 3] = va0
-                V[i, 4] = va1
-                V[i, 5] = va2
-                A[i, 0] = al0
-                A[i, 1] = al1
-                A[i, 2] = al2
-                A[i, 3] = aa0
-                A[i, 4] = aa1
-                A[i, 5] = aa2
-        # the frame's pose
-        fx = frame_trans[0]
-        fy = frame_trans[1]
-        fz = frame_trans[2]
-        if joint < 0:
+        _frame_sample(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_trans, chain, nc,
+                      q[s], qd[s], want_jacobian, want_acceleration, R, p, Rw, pw, V, A, pose[s],
+                      jac[s], acc[s])
+    return pose, jac, acc
+
+
+@njit(cache=True)
+def _frame_sample(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_trans, chain, nc,
+                  qs, qds, want_jacobian, want_acceleration, R, p, Rw, pw, V, A, pose, jac, acc):
+    """One sample of :func:`frame_kinematics_kernel`: ``pose`` (4, 4; the zeros of its
+    last row are the caller's), ``jac`` (6, n_joints) and ``acc`` (6,) at ``qs``, ``qds``, written in place
+    (``R`` ... ``A``: work arrays; ``chain[:nc]``: the frame joint's ancestors, root first)."""
+    _joint_poses(kind, axis, rot0, trans0, qs, R, p)
+    for t in range(nc):
+        i = chain[t]
+        j = parent[i]
+        if j < 0:
             for r in range(3):
-                pose[s, r, 3] = fx if r == 0 else (fy if r == 1 else fz)
+                pw[i, r] = p[i, r]
                 for c in range(3):
-                    pose[s, r, c] = frame_rot[r, c]
+                    Rw[i, r, c] = R[i, r, c]
         else:
             for r in range(3):
-                pose[s, r, 3] = pw[joint, r] + Rw[joint, r, 0] * fx + Rw[joint, r, 1] * fy + \
-                    Rw[joint, r, 2] * fz
+                pw[i, r] = pw[j, r] + Rw[j, r, 0] * p[i, 0] + Rw[j, r, 1] * p[i, 1] + \
+                    Rw[j, r, 2] * p[i, 2]
                 for c in range(3):
-                    pose[s, r, c] = Rw[joint, r, 0] * frame_rot[0, c] + \
-                        Rw[joint, r, 1] * frame_rot[1, c] + Rw[joint, r, 2] * frame_rot[2, c]
-        pose[s, 3, 3] = 1.0
-        if want_jacobian:
-            ox = pose[s, 0, 3]
-            oy = pose[s, 1, 3]
-            oz = pose[s, 2, 3]
-            for t in range(nc):
-                i = chain[t]
-                ux = Rw[i, 0, 0] * axis[i, 0] + Rw[i, 0, 1] * axis[i, 1] + Rw[i, 0, 2] * axis[i, 2]
-                uy = Rw[i, 1, 0] * axis[i, 0] + Rw[i, 1, 1] * axis[i, 1] + Rw[i, 1, 2] * axis[i, 2]
-                uz = Rw[i, 2, 0] * axis[i, 0] + Rw[i, 2, 1] * axis[i, 1] + Rw[i, 2, 2] * axis[i, 2]
-                if kind[i] == REVOLUTE:
-                    dx = ox - pw[i, 0]
-                    dy = oy - pw[i, 1]
-                    dz = oz - pw[i, 2]
-                    jac[s, 0, i] = uy * dz - uz * dy
-                    jac[s, 1, i] = uz * dx - ux * dz
-                    jac[s, 2, i] = ux * dy - uy * dx
-                    jac[s, 3, i] = ux
-                    jac[s, 4, i] = uy
-                    jac[s, 5, i] = uz
-                else:
-                    jac[s, 0, i] = ux
-                    jac[s, 1, i] = uy
-                    jac[s, 2, i] = uz
-        if want_acceleration and joint >= 0:
-            i = joint
-            va0 = V[i, 3]
-            va1 = V[i, 4]
-            va2 = V[i, 5]
-            aa0 = A[i, 3]
-            aa1 = A[i, 4]
-            aa2 = A[i, 5]
-            # motion of the frame's origin (joint axes): v + w x f, a + alpha x f
-            vl0 = V[i, 0] + va1 * fz - va2 * fy
-            vl1 = V[i, 1] + va2 * fx - va0 * fz
-            vl2 = V[i, 2] + va0 * fy - va1 * fx
-            al0 = A[i, 0] + aa1 * fz - aa2 * fy
-            al1 = A[i, 1] + aa2 * fx - aa0 * fz
-            al2 = A[i, 2] + aa0 * fy - aa1 * fx
-            # classical acceleration: spatial + w x v
-            cl0 = al0 + va1 * vl2 - va2 * vl1
-            cl1 = al1 + va2 * vl0 - va0 * vl2
-            cl2 = al2 + va0 * vl1 - va1 * vl0
+                    Rw[i, r, c] = Rw[j, r, 0] * R[i, 0, c] + Rw[j, r, 1] * R[i, 1, c] + \
+                        Rw[j, r, 2] * R[i, 2, c]
+        if want_acceleration:
+            if j < 0:
+                vl0 = vl1 = vl2 = va0 = va1 = va2 = 0.0
+                al0 = al1 = al2 = aa0 = aa1 = aa2 = 0.0
+            else:
+                vl0, vl1, vl2, va0, va1, va2 = _motion_in_child(
+                    R, p, i, V[j, 0], V[j, 1], V[j, 2], V[j, 3], V[j, 4], V[j, 5])
+                al0, al1, al2, aa0, aa1, aa2 = _motion_in_child(
+                    R, p, i, A[j, 0], A[j, 1], A[j, 2], A[j, 3], A[j, 4], A[j, 5])
+            w = qds[i]
+            sx = axis[i, 0]
+            sy = axis[i, 1]
+            sz = axis[i, 2]
+            if kind[i] == REVOLUTE:
+                al0 += w * (vl1 * sz - vl2 * sy)
+                al1 += w * (vl2 * sx - vl0 * sz)
+                al2 += w * (vl0 * sy - vl1 * sx)
+                aa0 += w * (va1 * sz - va2 * sy)
+                aa1 += w * (va2 * sx - va0 * sz)
+                aa2 += w * (va0 * sy - va1 * sx)
+                va0 += w * sx
+                va1 += w * sy
+                va2 += w * sz
+            else:
+                al0 += w * (va1 * sz - va2 * sy)
+                al1 += w * (va2 * sx - va0 * sz)
+                al2 += w * (va0 * sy - va1 * sx)
+                vl0 += w * sx
+                vl1 += w * sy
+                vl2 += w * sz
+            V[i, 0] = vl0
+            V[i, 1] = vl1
+            V[i, 2] = vl2
+            V[i, 3] = va0
+            V[i, 4] = va1
+            V[i, 5] = va2
+            A[i, 0] = al0
+            A[i, 1] = al1
+            A[i, 2] = al2
+            A[i, 3] = aa0
+            A[i, 4] = aa1
+            A[i, 5] = aa2
+    # the frame's pose
+    fx = frame_trans[0]
+    fy = frame_trans[1]
+    fz = frame_trans[2]
+    if joint < 0:
+        for r in range(3):
+            pose[r, 3] = fx if r == 0 else (fy if r == 1 else fz)
+            for c in range(3):
+                pose[r, c] = frame_rot[r, c]
+    else:
+        for r in range(3):
+            pose[r, 3] = pw[joint, r] + Rw[joint, r, 0] * fx + Rw[joint, r, 1] * fy + \
+                Rw[joint, r, 2] * fz
+            for c in range(3):
+                pose[r, c] = Rw[joint, r, 0] * frame_rot[0, c] + \
+                    Rw[joint, r, 1] * frame_rot[1, c] + Rw[joint, r, 2] * frame_rot[2, c]
+    pose[3, 3] = 1.0
+    if want_jacobian:
+        ox = pose[0, 3]
+        oy = pose[1, 3]
+        oz = pose[2, 3]
+        for t in range(nc):
+            i = chain[t]
+            ux = Rw[i, 0, 0] * axis[i, 0] + Rw[i, 0, 1] * axis[i, 1] + Rw[i, 0, 2] * axis[i, 2]
+            uy = Rw[i, 1, 0] * axis[i, 0] + Rw[i, 1, 1] * axis[i, 1] + Rw[i, 1, 2] * axis[i, 2]
+            uz = Rw[i, 2, 0] * axis[i, 0] + Rw[i, 2, 1] * axis[i, 1] + Rw[i, 2, 2] * axis[i, 2]
+            if kind[i] == REVOLUTE:
+                dx = ox - pw[i, 0]
+                dy = oy - pw[i, 1]
+                dz = oz - pw[i, 2]
+                jac[0, i] = uy * dz - uz * dy
+                jac[1, i] = uz * dx - ux * dz
+                jac[2, i] = ux * dy - uy * dx
+                jac[3, i] = ux
+                jac[4, i] = uy
+                jac[5, i] = uz
+            else:
+                jac[0, i] = ux
+                jac[1, i] = uy
+                jac[2, i] = uz
+    if want_acceleration and joint >= 0:
+        i = joint
+        va0 = V[i, 3]
+        va1 = V[i, 4]
+        va2 = V[i, 5]
+        aa0 = A[i, 3]
+        aa1 = A[i, 4]
+        aa2 = A[i, 5]
+        # motion of the frame's origin (joint axes): v + w x f, a + alpha x f
+        vl0 = V[i, 0] + va1 * fz - va2 * fy
+        vl1 = V[i, 1] + va2 * fx - va0 * fz
+        vl2 = V[i, 2] + va0 * fy - va1 * fx
+        al0 = A[i, 0] + aa1 * fz - aa2 * fy
+        al1 = A[i, 1] + aa2 * fx - aa0 * fz
+        al2 = A[i, 2] + aa0 * fy - aa1 * fx
+        # classical acceleration: spatial + w x v
+        cl0 = al0 + va1 * vl2 - va2 * vl1
+        cl1 = al1 + va2 * vl0 - va0 * vl2
+        cl2 = al2 + va0 * vl1 - va1 * vl0
+        for r in range(3):
+            acc[r] = Rw[i, r, 0] * cl0 + Rw[i, r, 1] * cl1 + Rw[i, r, 2] * cl2
+            acc[3 + r] = Rw[i, r, 0] * aa0 + Rw[i, r, 1] * aa1 + Rw[i, r, 2] * aa2
+
+
+@njit(cache=True)
+def _gesv(J, b, M, x):
+    """``x = J^-1 b`` for one square ``J`` by Gaussian elimination with partial pivoting
+    (as LAPACK's ``gesv``; ``M``: work array); False when ``J`` is exactly singular."""
+    k = b.shape[0]
+    for r in range(k):
+        for c in range(k):
+            M[r, c] = J[r, c]
+        x[r] = b[r]
+    for c in range(k):
+        pv = c
+        big = abs(M[c, c])
+        for r in range(c + 1, k):
+            if abs(M[r, c]) > big:
+                big = abs(M[r, c])
+                pv = r
+        if big == 0.0:
+            return False
+        if pv != c:
+            for cc in range(k):
+                tmp = M[c, cc]
+                M[c, cc] = M[pv, cc]
+                M[pv, cc] = tmp
+            tmp = x[c]
+            x[c] = x[pv]
+            x[pv] = tmp
+        piv = M[c, c]
+        for r in range(c + 1, k):
+            f = M[r, c] / piv
+            if f != 0.0:
+                for cc in range(c + 1, k):
+                    M[r, cc] -= f * M[c, cc]
+                x[r] -= f * x[c]
+    for r in range(k - 1, -1, -1):
+        acc = x[r]
+        for cc in range(r + 1, k):
+            acc -= M[r, cc] * x[cc]
+        x[r] = acc / M[r, r]
+    return True
+
+
+@njit(cache=True)
+def _rotation_log(R, P, e):
+    """``e[3:6] = log(R P^T)`` (rotation vector, rad) of rotations ``R``, ``P`` (3, 3):
+    Shepperd's quaternion ``(w, u)`` of ``R P^T``, then ``2 atan2(|u|, w) u / |u|`` (as
+    :func:`preshape.rotations.rotvec_from_matrix`)."""
+    m00 = R[0, 0] * P[0, 0] + R[0, 1] * P[0, 1] + R[0, 2] * P[0, 2]
+    m01 = R[0, 0] * P[1, 0] + R[0, 1] * P[1, 1] + R[0, 2] * P[1, 2]
+    m02 = R[0, 0] * P[2, 0] + R[0, 1] * P[2, 1] + R[0, 2] * P[2, 2]
+    m10 = R[1, 0] * P[0, 0] + R[1, 1] * P[0, 1] + R[1, 2] * P[0, 2]
+    m11 = R[1, 0] * P[1, 0] + R[1, 1] * P[1, 1] + R[1, 2] * P[1, 2]
+    m12 = R[1, 0] * P[2, 0] + R[1, 1] * P[2, 1] + R[1, 2] * P[2, 2]
+    m20 = R[2, 0] * P[0, 0] + R[2, 1] * P[0, 1] + R[2, 2] * P[0, 2]
+    m21 = R[2, 0] * P[1, 0] + R[2, 1] * P[1, 1] + R[2, 2] * P[1, 2]
+    m22 = R[2, 0] * P[2, 0] + R[2, 1] * P[2, 1] + R[2, 2] * P[2, 2]
+    tr = m00 + m11 + m22
+    d21 = m21 - m12
+    d02 = m02 - m20
+    d10 = m10 - m01
+    s21 = m21 + m12
+    s02 = m02 + m20
+    s10 = m10 + m01
+    if tr >= m00 and tr >= m11 and tr >= m22:
+        r = np.sqrt(max(1.0 + tr, 1e-300))
+        f = 0.5 / r
+        w, x, y, z = 0.5 * r, d21 * f, d02 * f, d10 * f
+    elif m00 >= m11 and m00 >= m22:
+        r = np.sqrt(max(1.0 + m00 - m11 - m22, 1e-300))
+        f = 0.5 / r
+        w, x, y, z = d21 * f, 0.5 * r, s10 * f, s02 * f
+    elif m11 >= m22:
+        r = np.sqrt(max(1.0 + m11 - m00 - m22, 1e-300))
+        f = 0.5 / r
+        w, x, y, z = d02 * f, s10 * f, 0.5 * r, s21 * f
+    else:
+        r = np.sqrt(max(1.0 + m22 - m00 - m11, 1e-300))
+        f = 0.5 / r
+        w, x, y, z = d10 * f, s02 * f, s21 * f, 0.5 * r
+    nrm = np.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0:
+        nrm = -nrm
+    w /= nrm
+    x /= nrm
+    y /= nrm
+    z /= nrm
+    un = np.sqrt(x * x + y * y + z * z)
+    g = 2.0 * np.arctan2(un, w) / un if un > 0 else 2.0 / max(w, 1e-300)
+    e[3] = g * x
+    e[4] = g * y
+    e[5] = g * z
+
+
+@njit(cache=True)
+def _chain_pass(kind, axis, rot0, trans0, chain, nc, joint, frame_rot, frame_trans, qs, Z, O,
+                pose, jac):
+    """Pose (``pose[:3]``, 4x4) and Jacobian (the chain's columns of ``jac``, 6 x n) of a
+    frame at ``qs``, and the chain's world joint axes ``Z`` and origins ``O`` (nc, 3), by
+    one pass down the chain ``chain[:nc]`` (root first) with the running world rotation
+    and origin in scalars."""
+    w00 = 1.0
+    w01 = 0.0
+    w02 = 0.0
+    w10 = 0.0
+    w11 = 1.0
+    w12 = 0.0
+    w20 = 0.0
+    w21 = 0.0
+    w22 = 1.0
+    ox = 0.0
+    oy = 0.0
+    oz = 0.0
+    for t in range(nc):
+        i = chain[t]
+        x = axis[i, 0]
+        y = axis[i, 1]
+        z = axis[i, 2]
+        # the joint's origin: the parent's point trans0 (and q along the axis, prismatic)
+        tx = trans0[i, 0]
+        ty = trans0[i, 1]
+        tz = trans0[i, 2]
+        if kind[i] == REVOLUTE:
+            c = np.cos(qs[i])
+            s = np.sin(qs[i])
+            u = 1.0 - c
+            e00 = c + u * x * x
+            e01 = u * x * y - s * z
+            e02 = u * x * z + s * y
+            e10 = u * x * y + s * z
+            e11 = c + u * y * y
+            e12 = u * y * z - s * x
+            e20 = u * x * z - s * y
+            e21 = u * y * z + s * x
+            e22 = c + u * z * z
+        else:
+            e00 = 1.0
+            e01 = 0.0
+            e02 = 0.0
+            e10 = 0.0
+            e11 = 1.0
+            e12 = 0.0
+            e20 = 0.0
+            e21 = 0.0
+            e22 = 1.0
+            d = qs[i]
+            tx += d * (rot0[i, 0, 0] * x + rot0[i, 0, 1] * y + rot0[i, 0, 2] * z)
+            ty += d * (rot0[i, 1, 0] * x + rot0[i, 1, 1] * y + rot0[i, 1, 2] * z)
+            tz += d * (rot0[i, 2, 0] * x + rot0[i, 2, 1] * y + rot0[i, 2, 2] * z)
+        nx = ox + w00 * tx + w01 * ty + w02 * tz
+        ny = oy + w10 * tx + w11 * ty + w12 * tz
+        nz = oz + w20 * tx + w21 * ty + w22 * tz
+        ox = nx
+        oy = ny
+        oz = nz
+        # world rotation of the joint's frame: W rot0 E
+        a00 = w00 * rot0[i, 0, 0] + w01 * rot0[i, 1, 0] + w02 * rot0[i, 2, 0]
+        a01 = w00 * rot0[i, 0, 1] + w01 * rot0[i, 1, 1] + w02 * rot0[i, 2, 1]
+        a02 = w00 * rot0[i, 0, 2] + w01 * rot0[i, 1, 2] + w02 * rot0[i, 2, 2]
+        a10 = w10 * rot0[i, 0, 0] + w11 * rot0[i, 1, 0] + w12 * rot0[i, 2, 0]
+        a11 = w10 * rot0[i, 0, 1] + w11 * rot0[i, 1, 1] + w12 * rot0[i, 2, 1]
+        a12 = w10 * rot0[i, 0, 2] + w11 * rot0[i, 1, 2] + w12 * rot0[i, 2, 2]
+        a20 = w20 * rot0[i, 0, 0] + w21 * rot0[i, 1, 0] + w22 * rot0[i, 2, 0]
+        a21 = w20 * rot0[i, 0, 1] + w21 * rot0[i, 1, 1] + w22 * rot0[i, 2, 1]
+        a22 = w20 * rot0[i, 0, 2] + w21 * rot0[i, 1, 2] + w22 * rot0[i, 2, 2]
+        # the axis in the world (E leaves its own axis unchanged)
+        Z[t, 0] = a00 * x + a01 * y + a02 * z
+        Z[t, 1] = a10 * x + a11 * y + a12 * z
+        Z[t, 2] = a20 * x + a21 * y + a22 * z
+        O[t, 0] = ox
+        O[t, 1] = oy
+        O[t, 2] = oz
+        w00 = a00 * e00 + a01 * e10 + a02 * e20
+        w01 = a00 * e01 + a01 * e11 + a02 * e21
+        w02 = a00 * e02 + a01 * e12 + a02 * e22
+        w10 = a10 * e00 + a11 * e10 + a12 * e20
+        w11 = a10 * e01 + a11 * e11 + a12 * e21
+        w12 = a10 * e02 + a11 * e12 + a12 * e22
+        w20 = a20 * e00 + a21 * e10 + a22 * e20
+        w21 = a20 * e01 + a21 * e11 + a22 * e21
+        w22 = a20 * e02 + a21 * e12 + a22 * e22
+    fx = frame_trans[0]
+    fy = frame_trans[1]
+    fz = frame_trans[2]
+    if joint < 0:
+        w00 = w11 = w22 = 1.0
+        w01 = w02 = w10 = w12 = w20 = w21 = 0.0
+        ox = oy = oz = 0.0
+    px = ox + w00 * fx + w01 * fy + w02 * fz
+    py = oy + w10 * fx + w11 * fy + w12 * fz
+    pz = oz + w20 * fx + w21 * fy + w22 * fz
+    pose[0, 3] = px
+    pose[1, 3] = py
+    pose[2, 3] = pz
+    for c in range(3):
+        pose[0, c] = w00 * frame_rot[0, c] + w01 * frame_rot[1, c] + w02 * frame_rot[2, c]
+        pose[1, c] = w10 * frame_rot[0, c] + w11 * frame_rot[1, c] + w12 * frame_rot[2, c]
+        pose[2, c] = w20 * frame_rot[0, c] + w21 * frame_rot[1, c] + w22 * frame_rot[2, c]
+    for t in range(nc):
+        i = chain[t]
+        ux = Z[t, 0]
+        uy = Z[t, 1]
+        uz = Z[t, 2]
+        if kind[i] == REVOLUTE:
+            dx = px - O[t, 0]
+            dy = py - O[t, 1]
+            dz = pz - O[t, 2]
+            jac[0, i] = uy * dz - uz * dy
+            jac[1, i] = uz * dx - ux * dz
+            jac[2, i] = ux * dy - uy * dx
+            jac[3, i] = ux
+            jac[4, i] = uy
+            jac[5, i] = uz
+        else:
+            jac[0, i] = ux
+            jac[1, i] = uy
+            jac[2, i] = uz
+            jac[3, i] = 0.0
+            jac[4, i] = 0.0
+            jac[5, i] = 0.0
+
+
+@njit(cache=True)
+def _chain_bias(kind, chain, nc, Z, O, pose, jac, qd, acc):
+    """``acc = J'(q, qd) qd`` (classical acceleration of the frame's origin, then angular
+    acceleration, world axes) from the world axes ``Z``, origins ``O``, pose and Jacobian
+    of :func:`_chain_pass`: ``sum_k (dJ_k/dt) qd_k``, where the axis of joint ``k`` turns
+    with the body it sits on, ``dz_k/dt = omega_k x z_k``, and its origin moves with
+    ``v(o_k)``, both from the joints before it."""
+    n = qd.shape[0]
+    vx = 0.0
+    vy = 0.0
+    vz = 0.0
+    for k in range(n):
+        vx += jac[0, k] * qd[k]
+        vy += jac[1, k] * qd[k]
+        vz += jac[2, k] * qd[k]
+    px = pose[0, 3]
+    py = pose[1, 3]
+    pz = pose[2, 3]
+    gx = gy = gz = 0.0      # angular velocity of the body before joint k
+    cx = cy = cz = 0.0      # sum over revolute joints m < k of qd_m z_m x o_m
+    sx = sy = sz = 0.0      # sum over prismatic joints m < k of qd_m z_m
+    for r in range(6):
+        acc[r] = 0.0
+    for t in range(nc):
+        i = chain[t]
+        w = qd[i]
+        zx = Z[t, 0]
+        zy = Z[t, 1]
+        zz = Z[t, 2]
+        ex = O[t, 0]
+        ey = O[t, 1]
+        ez = O[t, 2]
+        # dz/dt = omega x z
+        dzx = gy * zz - gz * zy
+        dzy = gz * zx - gx * zz
+        dzz = gx * zy - gy * zx
+        if kind[i] == REVOLUTE:
+            # velocity of the joint's origin: omega x o - C + S
+            ux = gy * ez - gz * ey - cx + sx
+            uy = gz * ex - gx * ez - cy + sy
+            uz = gx * ey - gy * ex - cz + sz
+            dx = px - ex
+            dy = py - ey
+            dz = pz - ez
+            rx = vx - ux
+            ry = vy - uy
+            rz = vz - uz
+            acc[0] += w * (dzy * dz - dzz * dy + zy * rz - zz * ry)
+            acc[1] += w * (dzz * dx - dzx * dz + zz * rx - zx * rz)
+            acc[2] += w * (dzx * dy - dzy * dx + zx * ry - zy * rx)
+            acc[3] += w * dzx
+            acc[4] += w * dzy
+            acc[5] += w * dzz
+            gx += w * zx
+            gy += w * zy
+            gz += w * zz
+            cx += w * (zy * ez - zz * ey)
+            cy += w * (zz * ex - zx * ez)
+            cz += w * (zx * ey - zy * ex)
+        else:
+            acc[0] += w * dzx
+            acc[1] += w * dzy
+            acc[2] += w * dzz
+            sx += w * zx
+            sy += w * zy
+            sz += w * zz
+
+
+@njit(cache=True)
+def frame_ik_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_trans, q_start,
+                    p_target, R_target, v, dv, min_steps, max_iter, tol, max_step):
+    """Newton on a frame's pose error and the exact path rates, per sample (six joints).
+
+    For each sample: from ``q_start``, Newton steps ``J^-1 e`` (each scaled down to at
+    most ``max_step`` in max-norm) on the pose error ``e = [p - p(q); log(R R(q)^T)]``
+    (world axes), at least ``min_steps`` of them, then until ``max|e| <= tol`` or
+    ``max_iter`` steps; then ``q' = J^-1 v`` and ``q'' = J^-1 (v' - J'(q, q') q')``.
+
+    Parameters
+    ----------
+    parent ... frame_trans :
+        As :func:`frame_kinematics_kernel`.
+    q_start : ndarray, shape (n_samples, 6)
+        Newton starts, rad.
+    p_target, R_target : ndarray, shapes (n_samples, 3), (n_samples, 3, 3)
+        Target poses (m, rotation matrices).
+    v, dv : ndarray, shape (n_samples, 6)
+        The target twist per unit path length and its derivative.
+    min_steps, max_iter : int
+    tol, max_step : float
+
+    Returns
+    -------
+    q, dq, ddq : ndarray, shape (n_samples, 6)
+    res : ndarray, shape (n_samples,)
+        The pose error (max-norm) at ``q``.
+    singular : int
+        The first sample whose Jacobian was exactly singular (nothing after it is
+        computed), else -1.
+    """
+    n, nj = q_start.shape
+    q = q_start.copy()
+    dq = np.zeros((n, nj))
+    ddq = np.zeros((n, nj))
+    res = np.full(n, np.inf)
+    Z = np.empty((nj, 3))
+    O = np.empty((nj, 3))
+    pose = np.zeros((4, 4))
+    jac = np.zeros((6, nj))
+    acc = np.zeros(6)
+    e = np.empty(6)
+    x = np.empty(6)
+    M = np.empty((6, 6))
+    chain = np.empty(nj, dtype=np.int64)
+    nc = 0
+    k = joint
+    while k >= 0:
+        chain[nc] = k
+        nc += 1
+        k = parent[k]
+    chain[:nc] = chain[:nc][::-1].copy()
+    for s in range(n):
+        qs = q[s]
+        for it in range(max_iter + 1):
+            _chain_pass(kind, axis, rot0, trans0, chain, nc, joint, frame_rot, frame_trans, qs,
+                        Z, O, pose, jac)
             for r in range(3):
-                acc[s, r] = Rw[i, r, 0] * cl0 + Rw[i, r, 1] * cl1 + Rw[i, r, 2] * cl2
-                acc[s, 3 + r] = Rw[i, r, 0] * aa0 + Rw[i, r, 1] * aa1 + Rw[i, r, 2] * aa2
-    return pose, jac, acc
+                e[r] = p_target[s, r] - pose[r, 3]
+            _rotation_log(R_target[s], pose, e)
+            big = 0.0
+            for r in range(6):
+                big = max(big, abs(e[r]))
+            res[s] = big
+            if (big <= tol and it >= min_steps) or it == max_iter:
+                break
+            if not _gesv(jac, e, M, x):
+                return q, dq, ddq, res, s
+            big = 0.0
+            for r in range(nj):
+                big = max(big, abs(x[r]))
+            f = min(1.0, max_step / max(big, 1e-300))
+            for r in range(nj):
+                qs[r] += x[r] * f
+        if not _gesv(jac, v[s], M, dq[s]):
+            return q, dq, ddq, res, s
+        _chain_bias(kind, chain, nc, Z, O, pose, jac, dq[s], acc)
+        for r in range(6):
+            e[r] = dv[s, r] - acc[r]
+        if not _gesv(jac, e, M, ddq[s]):
+            return q, dq, ddq, res, s
+    return q, dq, ddq, res, -1
 
 
 # ============================================================ the class

@@ -39,8 +39,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import InputError, joint_name
-from ._rigid_body_kernels import (PRISMATIC, REVOLUTE, frame_kinematics_kernel, gravity_kernel,
-                                  mass_matrix_kernel, path_coefficients_kernel, rnea_kernel)
+from ._rigid_body_kernels import (PRISMATIC, REVOLUTE, frame_ik_kernel, frame_kinematics_kernel,
+                                  gravity_kernel, mass_matrix_kernel, path_coefficients_kernel,
+                                  rnea_kernel)
 from .base import as_samples
 
 if TYPE_CHECKING:
@@ -571,6 +572,78 @@ class RigidBodyDynamics:
         """
         q, qd = self._samples(("q", q), ("qd", qd))
         return self._frame(q, qd, frame, False, True)[2]
+
+    def frame_inverse_kinematics(self, q_start: ArrayLike, p: ArrayLike, R: ArrayLike,
+                                 v: ArrayLike, dv: ArrayLike, frame: str | int, *,
+                                 min_steps: int = 0, max_iter: int = 25, tol: float = 1e-12,
+                                 max_step: float = 0.3
+                                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """Joint positions reaching frame poses, and the joint rates along a path, for a
+        six-joint tree (one compiled pass per sample).
+
+        Newton from ``q_start`` on the pose error ``e = [p - p(q); log(R R(q)^T)]``
+        (world axes, m and rad): steps ``J^-1 e``, each scaled down to at most
+        ``max_step`` (max-norm), at least ``min_steps`` of them, then until
+        ``max|e| <= tol`` or ``max_iter`` steps. Then, for a path with frame twist ``v``
+        per unit path length (linear over angular, world axes) and its derivative ``dv``:
+        ``q' = J^-1 v`` and ``q'' = J^-1 (dv - J'(q, q') q')``.
+
+        Parameters
+        ----------
+        q_start : array_like, shape (n_samples, 6)
+            Newton starts, rad (m for prismatic joints).
+        p : array_like, shape (n_samples, 3)
+            Target origins, m.
+        R : array_like, shape (n_samples, 3, 3)
+            Target rotations.
+        v, dv : array_like, shape (n_samples, 6)
+            Twist per unit path length (m and rad per unit of ``s``) and its ``d/ds``.
+        frame : str or int
+            A frame of :attr:`RigidBodyTree.frame_names` (name or index).
+        min_steps, max_iter : int, optional
+            Fewest and most Newton steps.
+        tol : float, optional
+            Pose error (max-norm, m and rad) at which Newton stops.
+        max_step : float, optional
+            Largest Newton step (max-norm), rad.
+
+        Returns
+        -------
+        q, dq, ddq : ndarray, shape (n_samples, 6)
+            ``q``, ``q'``, ``q''``.
+        res : ndarray, shape (n_samples,)
+            The pose error (max-norm) at ``q``.
+        singular : int
+            The first sample at which a Jacobian was exactly singular (its results and
+            those after it are not computed), else -1.
+
+        Raises
+        ------
+        InputError
+            A tree without six joints, or arrays of the wrong shapes.
+        """
+        if self.n_joints != 6:
+            raise InputError(f"frame_inverse_kinematics: needs six joints (a square Jacobian), "
+                             f"the tree has {self.n_joints}")
+        (q0,) = self._samples(("q_start", q_start))
+        n = q0.shape[0]
+        arrays = []
+        for name, value, shape in (("p", p, (n, 3)), ("R", R, (n, 3, 3)), ("v", v, (n, 6)),
+                                   ("dv", dv, (n, 6))):
+            arr = np.ascontiguousarray(value, dtype=float)
+            if arr.shape != shape:
+                raise InputError(f"{name}: expected shape {shape}, got {arr.shape}")
+            arrays.append(arr)
+        t = self.tree
+        f = t.frame_index(frame)
+        fj, fr, ft = (cast(np.ndarray, a) for a in (t.frame_joint, t.frame_rotation,
+                                                    t.frame_translation))
+        pt, Rt, vt, dvt = arrays
+        q, dq, ddq, res, singular = frame_ik_kernel(
+            t.parent, t.kind, t.axis, t.placement_rotation, t.placement_translation, int(fj[f]),
+            fr[f], ft[f], q0, pt, Rt, vt, dvt, int(min_steps), int(max_iter), float(tol),
+            float(max_step))
+        return q, dq, ddq, res, int(singular)
 
     def _frame(self, q, qd, frame, want_jacobian, want_acceleration):
         t = self.tree
