@@ -567,138 +567,127 @@ def frame_kinematics_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, 
         k = parent[k]
     chain[:nc] = chain[:nc][::-1].copy()
     for s in range(n):
-        _frame_sample(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_trans, chain, nc,
-                      q[s], qd[s], want_jacobian, want_acceleration, R, p, Rw, pw, V, A, pose[s],
-                      jac[s], acc[s])
-    return pose, jac, acc
-
-
-@njit(cache=True)
-def _frame_sample(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_trans, chain, nc,
-                  qs, qds, want_jacobian, want_acceleration, R, p, Rw, pw, V, A, pose, jac, acc):
-    """One sample of :func:`frame_kinematics_kernel`: ``pose`` (4, 4; the zeros of its
-    last row are the caller's), ``jac`` (6, n_joints) and ``acc`` (6,) at ``qs``, ``qds``, written in place
-    (``R`` ... ``A``: work arrays; ``chain[:nc]``: the frame joint's ancestors, root first)."""
-    _joint_poses(kind, axis, rot0, trans0, qs, R, p)
-    for t in range(nc):
-        i = chain[t]
-        j = parent[i]
-        if j < 0:
-            for r in range(3):
-                pw[i, r] = p[i, r]
-                for c in range(3):
-                    Rw[i, r, c] = R[i, r, c]
-        else:
-            for r in range(3):
-                pw[i, r] = pw[j, r] + Rw[j, r, 0] * p[i, 0] + Rw[j, r, 1] * p[i, 1] + \
-                    Rw[j, r, 2] * p[i, 2]
-                for c in range(3):
-                    Rw[i, r, c] = Rw[j, r, 0] * R[i, 0, c] + Rw[j, r, 1] * R[i, 1, c] + \
-                        Rw[j, r, 2] * R[i, 2, c]
-        if want_acceleration:
-            if j < 0:
-                vl0 = vl1 = vl2 = va0 = va1 = va2 = 0.0
-                al0 = al1 = al2 = aa0 = aa1 = aa2 = 0.0
-            else:
-                vl0, vl1, vl2, va0, va1, va2 = _motion_in_child(
-                    R, p, i, V[j, 0], V[j, 1], V[j, 2], V[j, 3], V[j, 4], V[j, 5])
-                al0, al1, al2, aa0, aa1, aa2 = _motion_in_child(
-                    R, p, i, A[j, 0], A[j, 1], A[j, 2], A[j, 3], A[j, 4], A[j, 5])
-            w = qds[i]
-            sx = axis[i, 0]
-            sy = axis[i, 1]
-            sz = axis[i, 2]
-            if kind[i] == REVOLUTE:
-                al0 += w * (vl1 * sz - vl2 * sy)
-                al1 += w * (vl2 * sx - vl0 * sz)
-                al2 += w * (vl0 * sy - vl1 * sx)
-                aa0 += w * (va1 * sz - va2 * sy)
-                aa1 += w * (va2 * sx - va0 * sz)
-                aa2 += w * (va0 * sy - va1 * sx)
-                va0 += w * sx
-                va1 += w * sy
-                va2 += w * sz
-            else:
-                al0 += w * (va1 * sz - va2 * sy)
-                al1 += w * (va2 * sx - va0 * sz)
-                al2 += w * (va0 * sy - va1 * sx)
-                vl0 += w * sx
-                vl1 += w * sy
-                vl2 += w * sz
-            V[i, 0] = vl0
-            V[i, 1] = vl1
-            V[i, 2] = vl2
-            V[i, 3] = va0
-            V[i, 4] = va1
-            V[i, 5] = va2
-            A[i, 0] = al0
-            A[i, 1] = al1
-            A[i, 2] = al2
-            A[i, 3] = aa0
-            A[i, 4] = aa1
-            A[i, 5] = aa2
-    # the frame's pose
-    fx = frame_trans[0]
-    fy = frame_trans[1]
-    fz = frame_trans[2]
-    if joint < 0:
-        for r in range(3):
-            pose[r, 3] = fx if r == 0 else (fy if r == 1 else fz)
-            for c in range(3):
-                pose[r, c] = frame_rot[r, c]
-    else:
-        for r in range(3):
-            pose[r, 3] = pw[joint, r] + Rw[joint, r, 0] * fx + Rw[joint, r, 1] * fy + \
-                Rw[joint, r, 2] * fz
-            for c in range(3):
-                pose[r, c] = Rw[joint, r, 0] * frame_rot[0, c] + \
-                    Rw[joint, r, 1] * frame_rot[1, c] + Rw[joint, r, 2] * frame_rot[2, c]
-    pose[3, 3] = 1.0
-    if want_jacobian:
-        ox = pose[0, 3]
-        oy = pose[1, 3]
-        oz = pose[2, 3]
+        _joint_poses(kind, axis, rot0, trans0, q[s], R, p)
         for t in range(nc):
             i = chain[t]
-            ux = Rw[i, 0, 0] * axis[i, 0] + Rw[i, 0, 1] * axis[i, 1] + Rw[i, 0, 2] * axis[i, 2]
-            uy = Rw[i, 1, 0] * axis[i, 0] + Rw[i, 1, 1] * axis[i, 1] + Rw[i, 1, 2] * axis[i, 2]
-            uz = Rw[i, 2, 0] * axis[i, 0] + Rw[i, 2, 1] * axis[i, 1] + Rw[i, 2, 2] * axis[i, 2]
-            if kind[i] == REVOLUTE:
-                dx = ox - pw[i, 0]
-                dy = oy - pw[i, 1]
-                dz = oz - pw[i, 2]
-                jac[0, i] = uy * dz - uz * dy
-                jac[1, i] = uz * dx - ux * dz
-                jac[2, i] = ux * dy - uy * dx
-                jac[3, i] = ux
-                jac[4, i] = uy
-                jac[5, i] = uz
+            j = parent[i]
+            if j < 0:
+                for r in range(3):
+                    pw[i, r] = p[i, r]
+                    for c in range(3):
+                        Rw[i, r, c] = R[i, r, c]
             else:
-                jac[0, i] = ux
-                jac[1, i] = uy
-                jac[2, i] = uz
-    if want_acceleration and joint >= 0:
-        i = joint
-        va0 = V[i, 3]
-        va1 = V[i, 4]
-        va2 = V[i, 5]
-        aa0 = A[i, 3]
-        aa1 = A[i, 4]
-        aa2 = A[i, 5]
-        # motion of the frame's origin (joint axes): v + w x f, a + alpha x f
-        vl0 = V[i, 0] + va1 * fz - va2 * fy
-        vl1 = V[i, 1] + va2 * fx - va0 * fz
-        vl2 = V[i, 2] + va0 * fy - va1 * fx
-        al0 = A[i, 0] + aa1 * fz - aa2 * fy
-        al1 = A[i, 1] + aa2 * fx - aa0 * fz
-        al2 = A[i, 2] + aa0 * fy - aa1 * fx
-        # classical acceleration: spatial + w x v
-        cl0 = al0 + va1 * vl2 - va2 * vl1
-        cl1 = al1 + va2 * vl0 - va0 * vl2
-        cl2 = al2 + va0 * vl1 - va1 * vl0
-        for r in range(3):
-            acc[r] = Rw[i, r, 0] * cl0 + Rw[i, r, 1] * cl1 + Rw[i, r, 2] * cl2
-            acc[3 + r] = Rw[i, r, 0] * aa0 + Rw[i, r, 1] * aa1 + Rw[i, r, 2] * aa2
+                for r in range(3):
+                    pw[i, r] = pw[j, r] + Rw[j, r, 0] * p[i, 0] + Rw[j, r, 1] * p[i, 1] + \
+                        Rw[j, r, 2] * p[i, 2]
+                    for c in range(3):
+                        Rw[i, r, c] = Rw[j, r, 0] * R[i, 0, c] + Rw[j, r, 1] * R[i, 1, c] + \
+                            Rw[j, r, 2] * R[i, 2, c]
+            if want_acceleration:
+                if j < 0:
+                    vl0 = vl1 = vl2 = va0 = va1 = va2 = 0.0
+                    al0 = al1 = al2 = aa0 = aa1 = aa2 = 0.0
+                else:
+                    vl0, vl1, vl2, va0, va1, va2 = _motion_in_child(
+                        R, p, i, V[j, 0], V[j, 1], V[j, 2], V[j, 3], V[j, 4], V[j, 5])
+                    al0, al1, al2, aa0, aa1, aa2 = _motion_in_child(
+                        R, p, i, A[j, 0], A[j, 1], A[j, 2], A[j, 3], A[j, 4], A[j, 5])
+                w = qd[s, i]
+                sx = axis[i, 0]
+                sy = axis[i, 1]
+                sz = axis[i, 2]
+                if kind[i] == REVOLUTE:
+                    al0 += w * (vl1 * sz - vl2 * sy)
+                    al1 += w * (vl2 * sx - vl0 * sz)
+                    al2 += w * (vl0 * sy - vl1 * sx)
+                    aa0 += w * (va1 * sz - va2 * sy)
+                    aa1 += w * (va2 * sx - va0 * sz)
+                    aa2 += w * (va0 * sy - va1 * sx)
+                    va0 += w * sx
+                    va1 += w * sy
+                    va2 += w * sz
+                else:
+                    al0 += w * (va1 * sz - va2 * sy)
+                    al1 += w * (va2 * sx - va0 * sz)
+                    al2 += w * (va0 * sy - va1 * sx)
+                    vl0 += w * sx
+                    vl1 += w * sy
+                    vl2 += w * sz
+                V[i, 0] = vl0
+                V[i, 1] = vl1
+                V[i, 2] = vl2
+                V[i, 3] = va0
+                V[i, 4] = va1
+                V[i, 5] = va2
+                A[i, 0] = al0
+                A[i, 1] = al1
+                A[i, 2] = al2
+                A[i, 3] = aa0
+                A[i, 4] = aa1
+                A[i, 5] = aa2
+        # the frame's pose
+        fx = frame_trans[0]
+        fy = frame_trans[1]
+        fz = frame_trans[2]
+        if joint < 0:
+            for r in range(3):
+                pose[s, r, 3] = fx if r == 0 else (fy if r == 1 else fz)
+                for c in range(3):
+                    pose[s, r, c] = frame_rot[r, c]
+        else:
+            for r in range(3):
+                pose[s, r, 3] = pw[joint, r] + Rw[joint, r, 0] * fx + Rw[joint, r, 1] * fy + \
+                    Rw[joint, r, 2] * fz
+                for c in range(3):
+                    pose[s, r, c] = Rw[joint, r, 0] * frame_rot[0, c] + \
+                        Rw[joint, r, 1] * frame_rot[1, c] + Rw[joint, r, 2] * frame_rot[2, c]
+        pose[s, 3, 3] = 1.0
+        if want_jacobian:
+            ox = pose[s, 0, 3]
+            oy = pose[s, 1, 3]
+            oz = pose[s, 2, 3]
+            for t in range(nc):
+                i = chain[t]
+                ux = Rw[i, 0, 0] * axis[i, 0] + Rw[i, 0, 1] * axis[i, 1] + Rw[i, 0, 2] * axis[i, 2]
+                uy = Rw[i, 1, 0] * axis[i, 0] + Rw[i, 1, 1] * axis[i, 1] + Rw[i, 1, 2] * axis[i, 2]
+                uz = Rw[i, 2, 0] * axis[i, 0] + Rw[i, 2, 1] * axis[i, 1] + Rw[i, 2, 2] * axis[i, 2]
+                if kind[i] == REVOLUTE:
+                    dx = ox - pw[i, 0]
+                    dy = oy - pw[i, 1]
+                    dz = oz - pw[i, 2]
+                    jac[s, 0, i] = uy * dz - uz * dy
+                    jac[s, 1, i] = uz * dx - ux * dz
+                    jac[s, 2, i] = ux * dy - uy * dx
+                    jac[s, 3, i] = ux
+                    jac[s, 4, i] = uy
+                    jac[s, 5, i] = uz
+                else:
+                    jac[s, 0, i] = ux
+                    jac[s, 1, i] = uy
+                    jac[s, 2, i] = uz
+        if want_acceleration and joint >= 0:
+            i = joint
+            va0 = V[i, 3]
+            va1 = V[i, 4]
+            va2 = V[i, 5]
+            aa0 = A[i, 3]
+            aa1 = A[i, 4]
+            aa2 = A[i, 5]
+            # motion of the frame's origin (joint axes): v + w x f, a + alpha x f
+            vl0 = V[i, 0] + va1 * fz - va2 * fy
+            vl1 = V[i, 1] + va2 * fx - va0 * fz
+            vl2 = V[i, 2] + va0 * fy - va1 * fx
+            al0 = A[i, 0] + aa1 * fz - aa2 * fy
+            al1 = A[i, 1] + aa2 * fx - aa0 * fz
+            al2 = A[i, 2] + aa0 * fy - aa1 * fx
+            # classical acceleration: spatial + w x v
+            cl0 = al0 + va1 * vl2 - va2 * vl1
+            cl1 = al1 + va2 * vl0 - va0 * vl2
+            cl2 = al2 + va0 * vl1 - va1 * vl0
+            for r in range(3):
+                acc[s, r] = Rw[i, r, 0] * cl0 + Rw[i, r, 1] * cl1 + Rw[i, r, 2] * cl2
+                acc[s, 3 + r] = Rw[i, r, 0] * aa0 + Rw[i, r, 1] * aa1 + Rw[i, r, 2] * aa2
+    return pose, jac, acc
 
 
 @njit(cache=True)
