@@ -101,6 +101,7 @@ At every node of the reference table (and every sub-step, below) a
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
 from ..exceptions import InputError, PathError
@@ -146,6 +147,33 @@ def _pose_text(s: float, p: np.ndarray, R: np.ndarray) -> str:
 def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``A^-1 b`` for batches ``A`` (n, k, k), ``b`` (n, k) (compiled: :mod:`._linalg`)."""
     return batched_solve(A, b)
+
+
+@njit(cache=True)
+def _hermite_kernel(sr, Q, dQ, ddQr, ddQl, s):  # pragma: no cover - compiled
+    """Quintic Hermite interpolant at ``s`` of the table ``sr`` (nodes), ``Q``, ``dQ``
+    (values, slopes), ``ddQr``, ``ddQl`` (right and left curvatures), shape (n, n_joints)."""
+    n = s.size
+    nj = Q.shape[1]
+    out = np.empty((n, nj))
+    last = sr.size - 2
+    for i in range(n):
+        k = min(max(np.searchsorted(sr, s[i], side="right") - 1, 0), last)
+        h = sr[k + 1] - sr[k]
+        t = (s[i] - sr[k]) / h
+        t2 = t * t
+        t3 = t2 * t
+        h5 = t3 * (10.0 + t * (-15.0 + 6.0 * t))             # value at 1
+        h1 = t + t3 * (-6.0 + t * (8.0 - 3.0 * t))            # slope at 0
+        h2 = 0.5 * t2 + t3 * (-1.5 + t * (1.5 - 0.5 * t))     # curvature at 0
+        h3 = t3 * (0.5 + t * (-1.0 + 0.5 * t))                # curvature at 1
+        h4 = t3 * (-4.0 + t * (7.0 - 3.0 * t))                # slope at 1
+        hh = h * h
+        for j in range(nj):
+            q0 = Q[k, j]
+            out[i, j] = (q0 + h5 * (Q[k + 1, j] - q0) + h * (h1 * dQ[k, j] + h4 * dQ[k + 1, j])
+                         + hh * (h2 * ddQr[k, j] + h3 * ddQl[k + 1, j]))
+    return out
 
 
 def _tree_kinematics(robot: Robot):
@@ -489,20 +517,8 @@ class ToolPath(JointPath):
     # ------------------------------------------------------------ evaluation
     def _hermite(self, s: np.ndarray) -> np.ndarray:
         """Quintic Hermite interpolant of the reference table (q, q', one-sided q'')."""
-        sr = self._s_ref
-        k = np.clip(np.searchsorted(sr, s, side="right") - 1, 0, sr.size - 2)
-        h = (sr[k + 1] - sr[k])[:, None]
-        t = ((s - sr[k]) / h[:, 0])[:, None]
-        t2 = t * t
-        t3 = t2 * t
-        h5 = t3 * (10.0 + t * (-15.0 + 6.0 * t))             # value at 1
-        h1 = t + t3 * (-6.0 + t * (8.0 - 3.0 * t))            # slope at 0
-        h2 = 0.5 * t2 + t3 * (-1.5 + t * (1.5 - 0.5 * t))     # curvature at 0
-        h3 = t3 * (0.5 + t * (-1.0 + 0.5 * t))                # curvature at 1
-        h4 = t3 * (-4.0 + t * (7.0 - 3.0 * t))                # slope at 1
-        q0, q1 = self._q_ref[k], self._q_ref[k + 1]
-        return (q0 + h5 * (q1 - q0) + h * (h1 * self._dq_ref[k] + h4 * self._dq_ref[k + 1])
-                + h * h * (h2 * self._ddq_right[k] + h3 * self._ddq_left[k + 1]))
+        return _hermite_kernel(self._s_ref, self._q_ref, self._dq_ref, self._ddq_right,
+                               self._ddq_left, np.ascontiguousarray(s, dtype=float))
 
     # -------------------------------------------------------- reference table
     def _grid(self) -> np.ndarray:

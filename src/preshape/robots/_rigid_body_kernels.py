@@ -691,14 +691,15 @@ def frame_kinematics_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, 
 
 
 @njit(cache=True)
-def _gesv(J, b, M, x):
-    """``x = J^-1 b`` for one square ``J`` by Gaussian elimination with partial pivoting
-    (as LAPACK's ``gesv``; ``M``: work array); False when ``J`` is exactly singular."""
-    k = b.shape[0]
+def _lu(J, M, F, piv):
+    """Gaussian elimination with partial pivoting of one square ``J`` (as LAPACK's
+    ``gesv``): ``M`` gets ``U`` (upper triangle), ``piv[c]`` the row swapped into row
+    ``c`` and ``F[c, r]`` the multiplier of row ``c`` taken from row ``r > c``; False when
+    ``J`` is exactly singular."""
+    k = J.shape[0]
     for r in range(k):
         for c in range(k):
             M[r, c] = J[r, c]
-        x[r] = b[r]
     for c in range(k):
         pv = c
         big = abs(M[c, c])
@@ -708,27 +709,44 @@ def _gesv(J, b, M, x):
                 pv = r
         if big == 0.0:
             return False
+        piv[c] = pv
         if pv != c:
             for cc in range(k):
                 tmp = M[c, cc]
                 M[c, cc] = M[pv, cc]
                 M[pv, cc] = tmp
-            tmp = x[c]
-            x[c] = x[pv]
-            x[pv] = tmp
-        piv = M[c, c]
+        p = M[c, c]
         for r in range(c + 1, k):
-            f = M[r, c] / piv
+            f = M[r, c] / p
+            F[c, r] = f
             if f != 0.0:
                 for cc in range(c + 1, k):
                     M[r, cc] -= f * M[c, cc]
+    return True
+
+
+@njit(cache=True)
+def _lu_solve(M, F, piv, b, x):
+    """``x = J^-1 b`` from :func:`_lu` of ``J`` (the same operations on ``b`` as the
+    elimination of ``[J | b]``)."""
+    k = b.shape[0]
+    for r in range(k):
+        x[r] = b[r]
+    for c in range(k):
+        pv = piv[c]
+        if pv != c:
+            tmp = x[c]
+            x[c] = x[pv]
+            x[pv] = tmp
+        for r in range(c + 1, k):
+            f = F[c, r]
+            if f != 0.0:
                 x[r] -= f * x[c]
     for r in range(k - 1, -1, -1):
         acc = x[r]
         for cc in range(r + 1, k):
             acc -= M[r, cc] * x[cc]
         x[r] = acc / M[r, r]
-    return True
 
 
 @njit(cache=True)
@@ -1023,6 +1041,8 @@ def frame_ik_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_tr
     e = np.empty(6)
     x = np.empty(6)
     M = np.empty((6, 6))
+    F = np.zeros((6, 6))
+    piv = np.zeros(6, dtype=np.int64)
     chain = np.empty(nj, dtype=np.int64)
     nc = 0
     k = joint
@@ -1045,21 +1065,22 @@ def frame_ik_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_tr
             res[s] = big
             if (big <= tol and it >= min_steps) or it == max_iter:
                 break
-            if not _gesv(jac, e, M, x):
+            if not _lu(jac, M, F, piv):
                 return q, dq, ddq, res, s
+            _lu_solve(M, F, piv, e, x)
             big = 0.0
             for r in range(nj):
                 big = max(big, abs(x[r]))
             f = min(1.0, max_step / max(big, 1e-300))
             for r in range(nj):
                 qs[r] += x[r] * f
-        if not _gesv(jac, v[s], M, dq[s]):
+        if not _lu(jac, M, F, piv):     # both rates with the Jacobian at q
             return q, dq, ddq, res, s
+        _lu_solve(M, F, piv, v[s], dq[s])
         _chain_bias(kind, chain, nc, Z, O, pose, jac, dq[s], acc)
         for r in range(6):
             e[r] = dv[s, r] - acc[r]
-        if not _gesv(jac, e, M, ddq[s]):
-            return q, dq, ddq, res, s
+        _lu_solve(M, F, piv, e, ddq[s])
     return q, dq, ddq, res, -1
 
 

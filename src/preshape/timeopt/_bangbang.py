@@ -559,33 +559,42 @@ def _motion_sizes(task: _Task, fine: _Fine) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(x, 0.0), np.full(fine.H.size, float(ub))
 
 
-def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution, exact: ExactSpeeds) -> None:
+def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution,
+                  exact: ExactSpeeds) -> np.ndarray | None:
     """For the segments whose speed is within :data:`_SPEED_EXACT` of a limit and whose
     interpolated speed rows may be off by more than :data:`_SPEED_TRUST` (relative): the
     path's own speed rows at :data:`SPEED_THETAS` (kept across solves) and at this
-    solution's estimated peak (in ``exact``)."""
+    solution's estimated peak (in ``exact``). Returns the speed ratios of the solution
+    with the path's own rows at the samples but without the peaks (for
+    :func:`~preshape.timeopt._probe.check`), None without speed rows."""
     if fine.p.w.shape[1] == 0:
-        return
+        return None
     assert fine.mid is not None
     exact.peak[:] = False
     ratio, theta, err = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact)
-    near = (ratio.max(axis=1) > 1.0 - _SPEED_EXACT) & ~fine.brk & (err > _SPEED_TRUST)
+    near = (row_max(ratio) > 1.0 - _SPEED_EXACT) & ~fine.brk & (err > _SPEED_TRUST)
     new = np.flatnonzero(near & ~exact.have)
     if new.size:
         th = np.asarray(SPEED_THETAS)
         si = (fine.s[new][:, None] + th[None, :] * fine.H[new][:, None]).ravel()
         exact.w[new] = task.cset.speeds(si).reshape(new.size, th.size, -1)
         exact.have[new] = True
-    near |= exact.have & (ratio.max(axis=1) > 1.0 - _SPEED_EXACT)
+    near |= exact.have & (row_max(ratio) > 1.0 - _SPEED_EXACT)
+    if new.size:
+        # the ratios and peaks of those segments move with the path's own values (the
+        # others are unchanged: each segment is computed alone)
+        r_new, t_new, _ = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact,
+                                       segments=new)
+        ratio[new] = r_new[new]
+        theta[new] = t_new[new]
     if not near.any():
-        return
-    if new.size:          # the peaks move with the path's own values
-        _, theta, _ = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact)
+        return ratio
     idx = np.flatnonzero(near)
     th, w = _refined_peaks(task, fine, sol, idx, theta[idx])
     exact.w_peak[idx] = w
     exact.theta[idx] = th
     exact.peak[idx] = True
+    return ratio
 
 
 def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
@@ -643,9 +652,9 @@ def _verify_probes(task: _Task, fine: _Fine, sol: _Solution) -> _Solution:
     assert fine.mid is not None          # set by _probe_and_resolve
     exact = ExactSpeeds(fine.H.size, fine.p.w.shape[1])   # the path's own speeds, near limits
     for _ in range(_VERIFY_ITER):
-        _exact_speeds(task, fine, sol, exact)
+        ratio = _exact_speeds(task, fine, sol, exact)
         up, dn, speed = check(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, fine.brk, S,
-                              exact)
+                              exact, ratio)
         bad = (up > _VERIFY_TOL * S) | (dn > _VERIFY_TOL * S)
         fast = speed > 1.0 + 1e-9
         if not bad.any() and not fast.any():
@@ -680,8 +689,9 @@ def _verify_probes(task: _Task, fine: _Fine, sol: _Solution) -> _Solution:
         sol.bisections += nbis
         # the in-segment bound of the new solution may need a wider margin too
         sol.margin = np.maximum(sol.margin, np.where(bound > sol.margin, _SAFETY * bound, 0.0))
-    _exact_speeds(task, fine, sol, exact)
-    up, dn, speed = check(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, fine.brk, S, exact)
+    ratio = _exact_speeds(task, fine, sol, exact)
+    up, dn, speed = check(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, fine.brk, S, exact,
+                          ratio)
     if (up > _VERIFY_TOL * S).any() or (dn > _VERIFY_TOL * S).any() or (speed > 1.0 + 1e-9).any():
         raise InfeasibleError(
             f"the time-optimal solution could not be verified within the limits after "

@@ -102,14 +102,16 @@ def segment_motion(x: np.ndarray, u0: np.ndarray, u1: np.ndarray, H: np.ndarray,
 
 
 def check(mid: Problem, grid: Problem, x: np.ndarray, u0: np.ndarray, u1: np.ndarray,
-          H: np.ndarray, brk: np.ndarray, S: np.ndarray,
-          exact: ExactSpeeds | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+          H: np.ndarray, brk: np.ndarray, S: np.ndarray, exact: ExactSpeeds | None = None,
+          ratio: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Excess of the exact row values at the middles over their bounds.
 
     Returns ``(up, dn, speed)``: ``up``, ``dn`` (N, m) in row units (0 where within), the
     excess over the upper and under the lower bound; ``speed`` (N, k), the factor by
     which the largest speed inside the segment exceeds its limit (1 where within), over
-    :func:`speed_ratios` (``grid``: the problem at the grid points).
+    :func:`speed_ratios` (``grid``: the problem at the grid points), or from ``ratio``,
+    the speed ratios of this motion without ``exact.peak`` when the caller has them
+    (:func:`peak_ratios` adds the peaks).
     """
     xm, um = segment_motion(x, u0, u1, H, 0.5)
     rm = np.sqrt(xm)
@@ -123,7 +125,10 @@ def check(mid: Problem, grid: Problem, x: np.ndarray, u0: np.ndarray, u1: np.nda
     dn[brk] = 0.0
     speed = np.ones((H.size, mid.w.shape[1]))
     if mid.w.shape[1]:
-        ratio, _, _ = speed_ratios(mid, grid, x, u0, u1, H, exact)
+        if ratio is None or exact is None:
+            ratio, _, _ = speed_ratios(mid, grid, x, u0, u1, H, exact)
+        else:
+            ratio = peak_ratios(ratio, x, u0, u1, H, mid.vmax, exact)
         speed = np.maximum(ratio, 1.0)
         speed[brk] = 1.0
     return up, dn, speed
@@ -183,8 +188,9 @@ PEAK_NEAR = 1e-2
 
 
 def speed_ratios(mid: Problem, grid: Problem, x: np.ndarray, u0: np.ndarray,
-                 u1: np.ndarray, H: np.ndarray,
-                 exact: ExactSpeeds | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 u1: np.ndarray, H: np.ndarray, exact: ExactSpeeds | None = None,
+                 segments: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Largest ``w sd / vmax`` inside every segment, shape (N, k), where it peaks, and
     how far the interpolation of ``w`` may be off.
 
@@ -202,9 +208,28 @@ def speed_ratios(mid: Problem, grid: Problem, x: np.ndarray, u0: np.ndarray,
     k = grid.w.shape[1]
     if exact is None:
         exact = ExactSpeeds(H.size, k)
+    seg = np.arange(H.size) if segments is None else np.asarray(segments, dtype=np.int64)
     return _speed_kernel(_THETA_ALL, _B5, _B4, _C5, x, u0, u1, H, grid.w, mid.w, grid.dw,
                          mid.dw, mid.vmax, exact.have, exact.w, exact.peak, exact.theta,
-                         exact.w_peak)
+                         exact.w_peak, seg)
+
+
+def peak_ratios(ratio: np.ndarray, x: np.ndarray, u0: np.ndarray, u1: np.ndarray,
+                H: np.ndarray, vmax: np.ndarray, exact: ExactSpeeds) -> np.ndarray:
+    """``ratio`` (N, k) of :func:`speed_ratios` computed without ``exact.peak``, raised
+    where ``exact.peak`` has the path's own value at a peak (as :func:`speed_ratios` with
+    it does, without evaluating the segments again)."""
+    idx = np.flatnonzero(exact.peak)
+    out = ratio.copy()
+    if idx.size == 0:
+        return out
+    kap = (u1[idx] - u0[idx]) / H[idx]
+    d = exact.theta[idx] * H[idx]
+    xp = np.maximum(x[idx] + 2.0 * u0[idx] * d + kap * d * d, 0.0)
+    live = (vmax > 0.0) & np.isfinite(vmax)
+    rp = exact.w_peak[idx] * np.sqrt(xp)[:, None] / np.where(live, vmax, 1.0)[None, :]
+    out[idx] = np.where(live[None, :], np.maximum(out[idx], rp), out[idx])
+    return out
 
 
 @njit(cache=True)
@@ -222,8 +247,9 @@ def _ratio_at(tt, c, slopes, f, x0, u0, kap, H, vmax):
 
 @njit(cache=True)
 def _speed_kernel(th, B5, B4, C5, x, u0, u1, H, gw, wm, gdw, mdw, vmax, have, wex, peak,
-                  theta_p, wpk):
-    """:func:`speed_ratios`, compiled."""
+                  theta_p, wpk, seg):
+    """:func:`speed_ratios`, compiled, on the segments ``seg`` (the outputs elsewhere:
+    ratio 0, peak at 0.5, error 0)."""
     N = H.size
     k = gw.shape[1]
     T = th.size
@@ -231,11 +257,19 @@ def _speed_kernel(th, B5, B4, C5, x, u0, u1, H, gw, wm, gdw, mdw, vmax, have, we
     where = np.full(N, 0.5)
     err = np.zeros(N)
     vals = np.empty(T)
+    sq = np.empty(T)
+    w5 = np.empty(T)
+    w4 = np.empty(T)
+    B5T = np.ascontiguousarray(B5.T)
+    B4T = np.ascontiguousarray(B4.T)
     f = np.empty(6)
     cf = np.zeros(6)
     h = th[2] - th[1]
-    for i in range(N):
+    for i in seg:
         kap = (u1[i] - u0[i]) / H[i]
+        for t in range(T):          # sd at the samples (the same for every row)
+            d = th[t] * H[i]
+            sq[t] = np.sqrt(max(x[i] + 2.0 * u0[i] * d + kap * d * d, 0.0))
         top = 0.0
         for r in range(k):
             if not (vmax[r] > 0.0 and np.isfinite(vmax[r])):
@@ -249,23 +283,22 @@ def _speed_kernel(th, B5, B4, C5, x, u0, u1, H, gw, wm, gdw, mdw, vmax, have, we
                 f[3] = H[i] * gdw[i, r]
                 f[4] = H[i] * mdw[i, r]
                 f[5] = H[i] * gdw[i + 1, r]
-                for q in range(6):
-                    acc = 0.0
-                    for m in range(6):
-                        acc += C5[q, m] * f[m]
-                    cf[q] = acc
+                # the quintic and the quartic at every sample (lanes over the samples)
+                for t in range(T):
+                    w5[t] = 0.0
+                    w4[t] = 0.0
+                for c in range(6):
+                    fc = f[c]
+                    for t in range(T):
+                        w5[t] += B5T[c, t] * fc
+                        w4[t] += B4T[c, t] * fc
             for t in range(T):
-                d = th[t] * H[i]
-                rx = np.sqrt(max(x[i] + 2.0 * u0[i] * d + kap * d * d, 0.0)) / vmax[r]
+                rx = sq[t] / vmax[r]
                 if have[i] and 0 < t < T - 1:
                     w = wex[i, t - 1, r]
                 elif slopes:
-                    w = 0.0
-                    w4 = 0.0
-                    for c in range(6):
-                        w += B5[t, c] * f[c]
-                        w4 += B4[t, c] * f[c]
-                    e = abs(w - w4) * rx
+                    w = w5[t]
+                    e = abs(w - w4[t]) * rx
                     if e > err[i]:
                         err[i] = e
                 else:
@@ -296,9 +329,16 @@ def _speed_kernel(th, B5, B4, C5, x, u0, u1, H, gw, wm, gdw, mdw, vmax, have, we
                     # the vertex of a parabola is not the peak of the ratio: near the
                     # limit a few more parabola steps on the interpolant itself, in
                     # shrinking brackets
+                    steps = PEAK_STEPS if b > 1.0 - PEAK_NEAR else 0
+                    if steps and slopes:      # the quintic's monomial coefficients
+                        for q in range(6):
+                            acc = 0.0
+                            for m in range(6):
+                                acc += C5[q, m] * f[m]
+                            cf[q] = acc
                     dd = 0.25 * h
                     tc = tb
-                    for _ in range(PEAK_STEPS if b > 1.0 - PEAK_NEAR else 0):
+                    for _ in range(steps):
                         ta_ = max(tc - dd, 0.0)
                         tz_ = min(tc + dd, 1.0)
                         ga = _ratio_at(ta_, cf, slopes, f, x[i], u0[i], kap, H[i], vmax[r])
