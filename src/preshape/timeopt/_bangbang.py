@@ -190,13 +190,13 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
     breaks = np.asarray(getattr(path, "breaks", ()), dtype=float)
     knots = np.asarray(getattr(path, "knots", ()), dtype=float)
     s, brk = with_breaks(np.linspace(0.0, length, N + 1), breaks, knots)
-    fi = coarse = None
+    fi = coarse = mid0 = None
     if N >= 16:
         if grid == "adaptive":
             sc = np.linspace(0.0, length, max(8, N // _COARSE) + 1)
             co = cset.evaluate(sc)
         else:
-            fi = cset.evaluate(s)
+            fi, mid0 = _with_middles(cset, s)
             idx = np.unique(np.round(np.linspace(0, s.size - 1, max(8, N // _COARSE) + 1)).astype(int))
             sc = s[idx]
             co = fi.subset(idx)
@@ -209,8 +209,9 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
                              knots)
     if _viscous(task, s):
         s, brk = with_breaks(_graded_ends(s, task.rest0, task.rest1, N), breaks, knots)
+    mid = None
     if fi is None or fi.s.size != s.size or not np.array_equal(fi.s, s):
-        fi = cset.evaluate(s)
+        fi, mid = _with_middles(cset, s)
     fi, brk = _coulomb_crossings(task, fi, brk)
     s = fi.s
     if task.S.size == 0:
@@ -221,7 +222,15 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
                          "(give finite torque, speed or acceleration limits)")
     cst = const_segments(fi.a, fi.azero)  # segments kept at a constant path acceleration
     cst &= ~brk                            # ... never a break segment: u jumps there
-    return _Fine(s, np.diff(s), brk, fi, cst, coarse)
+    return _Fine(s, np.diff(s), brk, fi, cst, coarse, mid=mid if mid is not None else mid0)
+
+
+def _with_middles(cset: ConstraintSet, s: np.ndarray) -> tuple[Problem, Problem]:
+    """The problem at the points ``s`` and at the middles of their segments, from one
+    evaluation (the rows are pointwise; each part's bounds are computed on its own)."""
+    n = s.size
+    both = cset.evaluate(np.concatenate([s, midpoints(s)]))
+    return both.subset(np.arange(n)), both.subset(np.arange(n, 2 * n - 1))
 
 
 def _coulomb_crossings(task: _Task, prob: Problem, brk: np.ndarray) -> tuple[Problem, np.ndarray]:
@@ -474,7 +483,18 @@ def _probe_and_resolve(task: _Task, fine: _Fine) -> None:
     of the path narrower than the grid) is split at its middle, which becomes a grid point;
     the halves are probed in turn (:mod:`preshape.timeopt._probe`)."""
     n_base = fine.H.size
-    fine.mid = task.cset.evaluate(midpoints(fine.s))
+    m_s = midpoints(fine.s)
+    if fine.mid is None or not np.array_equal(fine.mid.s, m_s):
+        # evaluated with the grid, unless the grid changed since (Coulomb crossings)
+        prev = fine.mid
+        old = None if prev is None else np.isin(m_s, prev.s)
+        if prev is None or old is None or not old.any():
+            fine.mid = task.cset.evaluate(m_s)
+        else:
+            fresh = task.cset.evaluate(m_s[~old])
+            keep = prev.subset(np.flatnonzero(np.isin(prev.s, m_s[old])))
+            order = np.argsort(np.concatenate([keep.s, fresh.s]), kind="stable")
+            fine.mid = keep.join(fresh, order) if fresh.s.size else keep
     for _ in range(MAX_LEVELS):
         x_est, u_est = _motion_sizes(task, fine)
         bad = unresolved(fine.p, fine.mid, fine.H, fine.brk, x_est, u_est, task.S)
@@ -610,9 +630,12 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
 
     def ratios(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         w = task.cset.speeds(s0 + th * H)
+        return w, with_speed(th, w)
+
+    def with_speed(th: np.ndarray, w: np.ndarray) -> np.ndarray:
         d = th * H
         x = sol.x[idx] + 2.0 * sol.u0[idx] * d + (sol.u1[idx] - sol.u0[idx]) / H * d * d
-        return w, w * np.sqrt(np.maximum(x, 0.0))[:, None] * inv[None, :]
+        return w * np.sqrt(np.maximum(x, 0.0))[:, None] * inv[None, :]
 
     best_th = theta.copy()
     best_w, r = ratios(theta)
@@ -622,8 +645,10 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
     d = 1.0 / 16.0
     for _ in range(_PEAK_ROUNDS):
         lo_t, hi_t = np.clip(best_th - d, 0.0, 1.0), np.clip(best_th + d, 0.0, 1.0)
-        w_lo, r_lo = ratios(lo_t)
-        w_hi, r_hi = ratios(hi_t)
+        # both brackets in one evaluation of the path (its rows are pointwise)
+        w2 = task.cset.speeds(np.concatenate([s0 + lo_t * H, s0 + hi_t * H]))
+        w_lo, w_hi = w2[:idx.size], w2[idx.size:]
+        r_lo, r_hi = with_speed(lo_t, w_lo), with_speed(hi_t, w_hi)
         f0, f2 = r_lo[pick, row], r_hi[pick, row]
         f1 = best_r
         a_, b_ = lo_t - best_th, hi_t - best_th          # parabola through (a, f0), (0, f1), (b, f2)

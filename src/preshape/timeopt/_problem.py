@@ -64,13 +64,6 @@ def row_any(M: np.ndarray) -> np.ndarray:
     return out
 
 
-def zero_inertia_threshold(a: np.ndarray) -> np.ndarray:
-    """Per-row threshold below which ``a_r`` counts as a zero-inertia point."""
-    # column by column: numpy's axis-0 reduction of a (N, 2) array is slow
-    top = np.array([np.max(np.abs(a[:, j]), initial=0.0) for j in range(a.shape[1])])
-    return 1e-12 * np.maximum(top, 1e-300)
-
-
 @dataclass
 class Problem:
     """The constraints' rows on a set of path points (see the module docstring)."""
@@ -108,10 +101,9 @@ class Problem:
 
     def update(self) -> None:
         """Recompute the bounds ``U0``, ``L0`` and the speed cap (after ``stop`` changed)."""
-        self.U0, self.L0, self.vcap = limits_kernel(self.c, self.dq, self.stop, self.coulomb,
-                                                    self.joint, self.lo, self.hi, self.w,
-                                                    self.vmax, self.rest0, False)
-        self.azero = zero_inertia_threshold(self.a)
+        self.U0, self.L0, self.vcap, self.azero = limits_kernel(
+            self.a, self.c, self.dq, self.stop, self.coulomb, self.joint, self.lo, self.hi,
+            self.w, self.vmax, self.rest0, False)
 
     def subset(self, idx: np.ndarray) -> Problem:
         """The problem on the points ``idx`` (no new evaluation)."""
@@ -252,19 +244,26 @@ def check_rest_ends(path, prob: Problem, rest0: bool, rest1: bool) -> None:
 
 
 @njit(cache=True)
-def limits_kernel(c, dq, stop, coulomb, joint, lo, hi, w, vmax, rest0, rest1):
-    """Bounds on ``a u + b x + v sqrt(x)`` per row, and the speed cap on x.
+def limits_kernel(a, c, dq, stop, coulomb, joint, lo, hi, w, vmax, rest0, rest1):
+    """Bounds on ``a u + b x + v sqrt(x)`` per row, the speed cap on x, and the rows'
+    zero-inertia thresholds: ``1e-12`` times each row's largest ``|a|`` (below it ``a_r``
+    counts as zero).
 
     Row ``r``'s Coulomb term ``coulomb_r sign(q'_j)`` (``j = joint[r]``, -1: none) is taken
     over both signs at a point where ``q'_j`` is zero (``stop[i, j]``: the solver puts a
     grid point at every sign change it finds) and at both ends of a segment inside which
-    the sign changes (including 0 at an end at rest). Returns ``(U, L, vcap)``.
+    the sign changes (including 0 at an end at rest). Returns ``(U, L, vcap, azero)``.
     """
     N1, m = c.shape
     U = np.empty((N1, m))
     L = np.empty((N1, m))
     vcap = np.full(N1, BIG)
+    top = np.zeros(m)
     for i in range(N1):
+        for r in range(m):
+            t = abs(a[i, r])
+            if t > top[r] or np.isnan(t):
+                top[r] = t
         for r in range(m):
             j = joint[r]
             smin = 0.0
@@ -295,4 +294,8 @@ def limits_kernel(c, dq, stop, coulomb, joint, lo, hi, w, vmax, rest0, rest1):
                 x = (vmax[k] / d) ** 2
                 if x < vcap[i]:
                     vcap[i] = x
-    return U, L, vcap
+    azero = np.empty(m)
+    for r in range(m):
+        t = top[r]
+        azero[r] = 1e-12 * (t if (t > 1e-300 or np.isnan(t)) else 1e-300)
+    return U, L, vcap, azero
