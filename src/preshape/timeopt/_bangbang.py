@@ -20,7 +20,7 @@ from ..robots.base import Robot
 from ._grid import adapted_grid, with_breaks
 from ._margins import sliding_max, stretch_margins
 from ._messages import point_message, stage_message, where
-from ._passes import plain_solve
+from ._passes import cold_backward, cold_forward, plain_solve
 from ._probe import (MAX_ADDED, MAX_LEVELS, SPEED_THETAS, ExactSpeeds, check, deviations,
                      midpoints, speed_ratios, split, unresolved)
 from ._problem import TOL, ConstraintSet, Problem, check_args, check_rest_ends, row_any, row_max
@@ -156,10 +156,32 @@ class _Fine:
     dev: tuple | None = None          # the coefficients' measured chord distances there
     capfac: np.ndarray | None = None  # factors (<= 1) on the speed cap, from the probes
     added: int = 0                    # points added by splitting unresolved segments
+    last: _LastSolve | None = None    # the last fine solve on this grid, for a re-solve
 
     def vcap(self) -> np.ndarray:
         """The speed cap on ``x`` at the grid points (lowered where a probe needed it)."""
         return self.p.vcap if self.capfac is None else self.p.vcap * self.capfac
+
+
+@dataclass
+class _LastSolve:
+    """What a re-solve on the same grid (``p``) reuses: the inputs of the last fine solve
+    (bounds ``U``, ``L``, cap ``vcap``, constant-acceleration flags ``cst``), its velocity
+    limit curve ``mvc``, the backward pass's sets ``lo``, ``hi``, bisections ``nb`` and
+    rows ``GS``, ``MS``, and the motion ``x``."""
+
+    p: Problem
+    U: np.ndarray
+    L: np.ndarray
+    vcap: np.ndarray
+    cst: np.ndarray
+    mvc: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    nb: np.ndarray
+    GS: np.ndarray
+    MS: np.ndarray
+    x: np.ndarray
 
 
 @dataclass
@@ -230,7 +252,7 @@ def _with_middles(cset: ConstraintSet, s: np.ndarray) -> tuple[Problem, Problem]
     evaluation (the rows are pointwise; each part's bounds are computed on its own)."""
     n = s.size
     both = cset.evaluate(np.concatenate([s, midpoints(s)]))
-    return both.subset(np.arange(n)), both.subset(np.arange(n, 2 * n - 1))
+    return both.subset(slice(0, n)), both.subset(slice(n, 2 * n - 1))
 
 
 def _coulomb_crossings(task: _Task, prob: Problem, brk: np.ndarray) -> tuple[Problem, np.ndarray]:
@@ -361,7 +383,19 @@ def _one_solve(task: _Task, fine: _Fine, margin: np.ndarray):
     x0, x_end, N = task.x0, task.x_end, H.size
     U = U0 - margin
     L = L0 + margin
-    mvc = mvc_kernel(a, b, v, U, L, S, vcap, azero, TOL)
+    # a re-solve on the same grid recomputes only what its changed inputs reach (the
+    # velocity limit curve is pointwise, the passes are recurrences): the same numbers
+    prev, fine.last = (fine.last if fine.last is not None and fine.last.p is p else None), None
+    if prev is None:
+        mvc = mvc_kernel(a, b, v, U, L, S, vcap, azero, TOL)
+        redo = np.ones(N, dtype=np.bool_)
+    else:
+        pts = row_any(U != prev.U) | row_any(L != prev.L) | (vcap != prev.vcap)
+        mvc = prev.mvc.copy()
+        k = np.flatnonzero(pts)
+        if k.size:
+            mvc[k] = mvc_kernel(a[k], b[k], v[k], U[k], L[k], S, vcap[k], azero, TOL)
+        redo = pts[:-1] | pts[1:] | (cst != prev.cst)
     if (mvc < 0).any():
         i = int(np.argmax(mvc < 0))
         raise _Failure(point_message(path, p, U, L, i), i)
@@ -369,8 +403,13 @@ def _one_solve(task: _Task, fine: _Fine, margin: np.ndarray):
     if x_end > xcap[N] * (1 + 1e-9):
         raise _Failure(f"sd_end: path speed {np.sqrt(x_end):.4g} is above the velocity "
                        f"limit curve {np.sqrt(xcap[N]):.4g} at {where(path, s[N])}", N)
-    lo, hi, fail, nbis, GS, MS = backward_kernel(a, b, v, U, L, S, azero, cst, xcap,
-                                                 min(x_end, xcap[N]), H, TOL)
+    if prev is None:
+        lo, hi, fail, nbis, nb, GS, MS = cold_backward(a, b, v, U, L, S, azero, cst, xcap,
+                                                       min(x_end, xcap[N]), H, TOL)
+    else:
+        lo, hi, fail, nbis, nb, GS, MS = backward_kernel(
+            a, b, v, U, L, S, azero, cst, xcap, min(x_end, xcap[N]), H, TOL, redo, prev.lo,
+            prev.hi, prev.nb, prev.GS, prev.MS)
     if fail >= 0:
         raise _Failure(stage_message(path, p, fail), fail)
     if not (lo[0] * (1 - 1e-9) - 1e-12 <= x0 <= hi[0] * (1 + 1e-9) + 1e-12):
@@ -385,10 +424,15 @@ def _one_solve(task: _Task, fine: _Fine, margin: np.ndarray):
             f"sd_start: path speed {np.sqrt(x0):.4g} is outside the speeds "
             f"[{np.sqrt(lo[0]):.4g}, {np.sqrt(hi[0]):.4g}] from which the end can be "
             f"reached at {where(path, s[0])}", 0)
-    x, fail = forward_kernel(a, b, v, U, L, S, azero, cst, lo, hi, min(max(x0, lo[0]), hi[0]),
-                             H, TOL, GS, MS)
+    x_start = min(max(x0, lo[0]), hi[0])
+    if prev is None:
+        x, fail = cold_forward(a, b, v, U, L, S, azero, cst, lo, hi, x_start, H, TOL, GS, MS)
+    else:
+        x, fail = forward_kernel(a, b, v, U, L, S, azero, cst, lo, hi, x_start, H, TOL, GS, MS,
+                                 redo, prev.lo, prev.hi, prev.x)
     if fail >= 0:
         raise _Failure(stage_message(path, p, fail), fail)
+    fine.last = _LastSolve(p, U, L, vcap.copy(), cst.copy(), mvc, lo, hi, nb, GS, MS, x)
     u0, u1 = segment_accels(a, b, v, U, L, azero, cst, x, H)
     bound = stretch_margins(x, u0, u1, xcap, H, a, b, c, v, U0, L0, azero, 1.0, False, brk,
                             fine.dev)

@@ -18,6 +18,24 @@ from ._segments import segment_accels, speed_dips
 TOUCH = 0.995
 
 
+def cold_backward(a, b, v, U, L, S, azero, cst, xcap, x_end, H, tol):
+    """:func:`~preshape.timeopt._reachability.backward_kernel` of a first solve (nothing
+    to reuse): ``(lo, hi, fail, n_bisect, nb, GS, MS)``."""
+    N = H.size
+    return backward_kernel(a, b, v, U, L, S, azero, cst, xcap, x_end, H, tol,
+                           np.ones(N, dtype=np.bool_), np.zeros(N + 1), np.zeros(N + 1),
+                           np.zeros(N, dtype=np.int64), np.empty((0, 0, 5)),
+                           np.zeros(0, dtype=np.int64))
+
+
+def cold_forward(a, b, v, U, L, S, azero, cst, lo, hi, x_start, H, tol, GS, MS):
+    """:func:`~preshape.timeopt._reachability.forward_kernel` of a first solve:
+    ``(x, fail)``."""
+    N = H.size
+    return forward_kernel(a, b, v, U, L, S, azero, cst, lo, hi, x_start, H, tol, GS, MS,
+                          np.ones(N, dtype=np.bool_), lo, hi, np.zeros(N + 1))
+
+
 def plain_solve(p, s, S, x0, x_end):
     """One solve without margins (the coarse pass); ``x = sd²`` or None if it fails.
 
@@ -32,12 +50,12 @@ def plain_solve(p, s, S, x0, x_end):
     # constant path acceleration per segment: a smooth estimate (for the grid design and
     # the first margin of the fine solve)
     cst = np.ones(H.size, dtype=np.bool_)
-    lo, hi, fail, _, GS, MS = backward_kernel(*args, p.azero, cst, cap, min(x_end, cap[-1]), H,
-                                         TOL)
+    lo, hi, fail, _, _, GS, MS = cold_backward(*args, p.azero, cst, cap, min(x_end, cap[-1]),
+                                               H, TOL)
     if fail >= 0 or not (lo[0] - 1e-12 <= x0 <= hi[0] + 1e-12):
         return None
-    x, fail = forward_kernel(*args, p.azero, cst, lo, hi, min(max(x0, lo[0]), hi[0]), H,
-                                TOL, GS, MS)
+    x, fail = cold_forward(*args, p.azero, cst, lo, hi, min(max(x0, lo[0]), hi[0]), H, TOL,
+                           GS, MS)
     if fail >= 0:
         return None
     p.touch = x >= TOUCH * cap  # where the solution rides the velocity limit curve
@@ -56,13 +74,12 @@ def margin_solve(a, b, c, v, U0, L0, S, vcap, azero, cst, H, margin, x0, x_end, 
     N = H.size
     if x_end > xcap[N] * (1 + 1e-9):
         return None
-    lo, hi, fail, nbis, GS, MS = backward_kernel(a, b, v, U, L, S, azero, cst, xcap,
-                                            min(x_end, xcap[N]),
-                                            H, TOL)
+    lo, hi, fail, nbis, _, GS, MS = cold_backward(a, b, v, U, L, S, azero, cst, xcap,
+                                                  min(x_end, xcap[N]), H, TOL)
     if fail >= 0 or not (lo[0] * (1 - 1e-9) - 1e-12 <= x0 <= hi[0] * (1 + 1e-9) + 1e-12):
         return None
-    x, fail = forward_kernel(a, b, v, U, L, S, azero, cst, lo, hi, min(max(x0, lo[0]), hi[0]),
-                                H, TOL, GS, MS)
+    x, fail = cold_forward(a, b, v, U, L, S, azero, cst, lo, hi, min(max(x0, lo[0]), hi[0]),
+                           H, TOL, GS, MS)
     if fail >= 0:
         return None
     u0, u1 = segment_accels(a, b, v, U, L, azero, cst, x, H)

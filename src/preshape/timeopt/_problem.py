@@ -105,8 +105,8 @@ class Problem:
             self.a, self.c, self.dq, self.stop, self.coulomb, self.joint, self.lo, self.hi,
             self.w, self.vmax, self.rest0, False)
 
-    def subset(self, idx: np.ndarray) -> Problem:
-        """The problem on the points ``idx`` (no new evaluation)."""
+    def subset(self, idx: np.ndarray | slice) -> Problem:
+        """The problem on the points ``idx`` (no new evaluation; a slice gives views)."""
         assert self.stop is not None
         return Problem(self.s[idx], self.a[idx], self.b[idx], self.c[idx], self.v[idx],
                        self.lo[idx], self.hi[idx], self.coulomb, self.joint, self.dq[idx],

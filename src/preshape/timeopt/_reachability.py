@@ -475,21 +475,32 @@ def _static_ok(U, L, S, i, tol):
 
 
 @njit(cache=True)
-def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol):
+def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol, redo, lo_prev, hi_prev,
+                    nb_prev, GS, MS):
     """Controllable sets K_i = [lo_i, hi_i] from the end (x_N = x_end).
 
-    Returns (lo, hi, fail, n_bisect, GS, MS): fail = -1 on success, else the index of the
-    first stage (from the end) whose controllable set is empty; ``GS[i], MS[i]``: the rows
-    of segment i for the forward pass (empty when they would take more than _STORE_MAX
-    numbers, then rebuilt there).
+    Returns (lo, hi, fail, n_bisect, nb, GS, MS): fail = -1 on success, else the index of
+    the first stage (from the end) whose controllable set is empty; ``nb[i]``: the
+    bisections of stage i; ``GS[i], MS[i]``: the rows of segment i for the forward pass
+    (empty when they would take more than _STORE_MAX numbers, then rebuilt there).
+
+    A re-solve on the same grid passes the previous pass's ``lo_prev``, ``hi_prev``,
+    ``nb_prev``, ``GS``, ``MS`` (updated in place) and ``redo``, the segments whose
+    inputs (bounds at either end, cap, constant-acceleration flag) changed: a stage whose
+    segment is not in ``redo`` and whose next set is unchanged has the previous result
+    (the pass is a recurrence, so this is exactly what recomputing it gives). A first
+    solve passes ``redo`` all True and empty ``GS``, ``MS``.
     """
     N1, n = A.shape
     N = N1 - 1
     mmax = 4 * n * n + 4 * n
     G = np.empty((mmax, NCOEF))
-    store = N * mmax * NCOEF <= _STORE_MAX
-    GS = np.empty((N if store else 0, mmax, NCOEF))
-    MS = np.zeros(N if store else 0, dtype=np.int64)
+    if GS.shape[0] != N or GS.shape[1] != mmax:
+        store = N * mmax * NCOEF <= _STORE_MAX
+        GS = np.empty((N if store else 0, mmax, NCOEF))
+        MS = np.zeros(N if store else 0, dtype=np.int64)
+    store = GS.shape[0] == N
+    nb = np.zeros(N, dtype=np.int64)
     HB = np.empty((2, n, 4))
     LB = np.empty((2, n, 4))
     P = np.empty(mmax)
@@ -513,15 +524,23 @@ def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol):
             if V[i, j] != 0.0:
                 has_v = True
     for i in range(N - 1, -1, -1):
+        ylo = lo[i + 1]
+        yhi = hi[i + 1]
+        ok_here = _static_ok(U, L, S, i, tol)
+        if not redo[i] and ylo == lo_prev[i + 1] and yhi == hi_prev[i + 1]:
+            lo[i] = lo_prev[i]
+            hi[i] = hi_prev[i]
+            nb[i] = nb_prev[i]
+            nbis += nb[i]
+            ok_next = ok_here
+            continue
+        nb0 = nbis
         if store:
             G = GS[i]
         m = seg_rows(i, A, B, V, U, L, S, azero, H[i], cst, G, HB, LB)
         if store:
             MS[i] = m
-        ylo = lo[i + 1]
-        yhi = hi[i + 1]
         cap = xcap[i]
-        ok_here = _static_ok(U, L, S, i, tol)
         # ---- upper end: decelerate as hard as possible onto hi_{i+1}
         x1, dgdy = _x_extreme(yhi, 0.0, cap, G, m, tol, np.bool_(True), P, Q, R, D, C, W)
         if x1 >= 0.0 and (x1 >= cap * (1.0 - 1e-10) or dgdy <= 0.0):
@@ -562,7 +581,7 @@ def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol):
                         if xa >= 0.0:
                             break
                 if xa < 0.0:
-                    return lo, hi, i, nbis, GS, MS
+                    return lo, hi, i, nbis, nb, GS, MS
                 h = _bisect(xa, cap, ylo, yhi, G, m, tol, P, Q, R, C, W)
                 nbis += 1
         hi[i] = h
@@ -581,16 +600,21 @@ def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol):
                 nbis += 1
             else:
                 lo[i] = x3
+        nb[i] = nbis - nb0
         ok_next = ok_here
-    return lo, hi, -1, nbis, GS, MS
+    return lo, hi, -1, nbis, nb, GS, MS
 
 
 @njit(cache=True)
-def forward_kernel(A, B, V, U, L, S, azero, cst, lo, hi, x_start, H, tol, GS, MS):
+def forward_kernel(A, B, V, U, L, S, azero, cst, lo, hi, x_start, H, tol, GS, MS, redo, lo_prev,
+                   hi_prev, x_prev):
     """Greedy forward pass: at each stage the largest x_{i+1} inside K_{i+1}.
 
     ``GS, MS``: the rows stored by :func:`backward_kernel` (rebuilt if empty). Returns
-    (x, fail): fail = -1 on success, else the stage with no feasible successor.
+    (x, fail): fail = -1 on success, else the stage with no feasible successor. A
+    re-solve passes the previous sets and motion (``lo_prev``, ``hi_prev``, ``x_prev``)
+    and ``redo`` as :func:`backward_kernel`: a stage not in ``redo`` from the previous
+    ``x_i`` into the previous set keeps the previous ``x_{i+1}``.
     """
     N1, n = A.shape
     N = N1 - 1
@@ -606,6 +630,10 @@ def forward_kernel(A, B, V, U, L, S, azero, cst, lo, hi, x_start, H, tol, GS, MS
     x = np.zeros(N1)
     x[0] = x_start
     for i in range(N):
+        if (not redo[i] and x[i] == x_prev[i] and lo[i + 1] == lo_prev[i + 1]
+                and hi[i + 1] == hi_prev[i + 1]):
+            x[i + 1] = x_prev[i + 1]
+            continue
         if MS.size == N:
             G = GS[i]
             m = MS[i]
