@@ -211,13 +211,18 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
     length = float(path.length)
     breaks = np.asarray(getattr(path, "breaks", ()), dtype=float)
     knots = np.asarray(getattr(path, "knots", ()), dtype=float)
-    s, brk = with_breaks(np.linspace(0.0, length, N + 1), breaks, knots)
+    uniform = np.linspace(0.0, length, N + 1)
+    s: np.ndarray | None = None
+    brk: np.ndarray | None = None
+    if not (grid == "adaptive" and N >= 16):   # else the adaptive grid replaces it
+        s, brk = with_breaks(uniform, breaks, knots)
     fi = coarse = mid0 = None
     if N >= 16:
         if grid == "adaptive":
             sc = np.linspace(0.0, length, max(8, N // _COARSE) + 1)
             co = cset.evaluate(sc)
         else:
+            assert s is not None
             fi, mid0 = _with_middles(cset, s)
             idx = np.unique(np.round(np.linspace(0, s.size - 1, max(8, N // _COARSE) + 1)).astype(int))
             sc = s[idx]
@@ -229,6 +234,9 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
     if grid == "adaptive" and coarse is not None:
         s, brk = with_breaks(adapted_grid(coarse[0], coarse[1], coarse[2], task.S, N), breaks,
                              knots)
+    elif s is None:
+        s, brk = with_breaks(uniform, breaks, knots)
+    assert s is not None and brk is not None
     if _viscous(task, s):
         s, brk = with_breaks(_graded_ends(s, task.rest0, task.rest1, N), breaks, knots)
     mid = None
@@ -539,13 +547,16 @@ def _probe_and_resolve(task: _Task, fine: _Fine) -> None:
             keep = prev.subset(np.flatnonzero(np.isin(prev.s, m_s[old])))
             order = np.argsort(np.concatenate([keep.s, fresh.s]), kind="stable")
             fine.mid = keep.join(fresh, order) if fresh.s.size else keep
+    dev = None
     for _ in range(MAX_LEVELS):
         x_est, u_est = _motion_sizes(task, fine)
-        bad = unresolved(fine.p, fine.mid, fine.H, fine.brk, x_est, u_est, task.S)
+        dev = deviations(fine.p, fine.mid, fine.brk)
+        bad = unresolved(fine.p, fine.mid, fine.H, fine.brk, x_est, u_est, task.S, dev)
         if not bad.any() or fine.added >= MAX_ADDED * n_base:
             break
         _split_and_probe(task, fine, bad)
-    fine.dev = deviations(fine.p, fine.mid, fine.brk)
+        dev = None                      # the grid changed
+    fine.dev = deviations(fine.p, fine.mid, fine.brk) if dev is None else dev
     fine.capfac = _chord_caps(fine)
 
 

@@ -58,17 +58,19 @@ def deviations(grid: Problem, mid: Problem, brk: np.ndarray) -> tuple[np.ndarray
 
 
 def unresolved(grid: Problem, mid: Problem, H: np.ndarray, brk: np.ndarray, x_est: np.ndarray,
-               u_est: np.ndarray, S: np.ndarray) -> np.ndarray:
+               u_est: np.ndarray, S: np.ndarray, dev: tuple | None = None) -> np.ndarray:
     """Segments whose middle is not predicted by the neighbouring slopes, shape (N,) bool.
 
     ``x_est`` (N+1,) and ``u_est`` (N,) are rough sizes of ``sd²`` and ``|sdd|`` (from a
     coarse solution or the velocity limit curve), which weigh the coefficients' distances
-    into row units.
+    into row units; ``dev``: :func:`deviations` of these problems when the caller has it.
     """
     xs = np.maximum(x_est[:-1], x_est[1:])[:, None]
     us = np.abs(u_est)[:, None]
     rs = np.sqrt(np.maximum(xs, 0.0))
-    dA, dB, dC, dV = (d / DEV_FACTOR for d in deviations(grid, mid, brk))
+    if dev is None:
+        dev = deviations(grid, mid, brk)
+    dA, dB, dC, dV = (d / DEV_FACTOR for d in dev)
     eA, eB, eC, eV = chord_estimates(grid.a, grid.b, grid.c, grid.v, H)
     measured = dA * us + dB * xs + dC + dV * rs
     predicted = eA * us + eB * xs + eC + eV * rs
