@@ -20,7 +20,7 @@ from ..robots.base import Robot
 from ._grid import adapted_grid, with_breaks
 from ._margins import sliding_max, stretch_margins
 from ._messages import point_message, stage_message, where
-from ._passes import plain_solve
+from ._passes import cold_backward, cold_forward, plain_solve
 from ._probe import (MAX_ADDED, MAX_LEVELS, SPEED_THETAS, ExactSpeeds, check, deviations,
                      midpoints, speed_ratios, split, unresolved)
 from ._problem import TOL, ConstraintSet, Problem, check_args, check_rest_ends, row_any, row_max
@@ -156,10 +156,32 @@ class _Fine:
     dev: tuple | None = None          # the coefficients' measured chord distances there
     capfac: np.ndarray | None = None  # factors (<= 1) on the speed cap, from the probes
     added: int = 0                    # points added by splitting unresolved segments
+    last: _LastSolve | None = None    # the last fine solve on this grid, for a re-solve
 
     def vcap(self) -> np.ndarray:
         """The speed cap on ``x`` at the grid points (lowered where a probe needed it)."""
         return self.p.vcap if self.capfac is None else self.p.vcap * self.capfac
+
+
+@dataclass
+class _LastSolve:
+    """What a re-solve on the same grid (``p``) reuses: the inputs of the last fine solve
+    (bounds ``U``, ``L``, cap ``vcap``, constant-acceleration flags ``cst``), its velocity
+    limit curve ``mvc``, the backward pass's sets ``lo``, ``hi``, bisections ``nb`` and
+    rows ``GS``, ``MS``, and the motion ``x``."""
+
+    p: Problem
+    U: np.ndarray
+    L: np.ndarray
+    vcap: np.ndarray
+    cst: np.ndarray
+    mvc: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    nb: np.ndarray
+    GS: np.ndarray
+    MS: np.ndarray
+    x: np.ndarray
 
 
 @dataclass
@@ -189,14 +211,19 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
     length = float(path.length)
     breaks = np.asarray(getattr(path, "breaks", ()), dtype=float)
     knots = np.asarray(getattr(path, "knots", ()), dtype=float)
-    s, brk = with_breaks(np.linspace(0.0, length, N + 1), breaks, knots)
-    fi = coarse = None
+    uniform = np.linspace(0.0, length, N + 1)
+    s: np.ndarray | None = None
+    brk: np.ndarray | None = None
+    if not (grid == "adaptive" and N >= 16):   # else the adaptive grid replaces it
+        s, brk = with_breaks(uniform, breaks, knots)
+    fi = coarse = mid0 = None
     if N >= 16:
         if grid == "adaptive":
             sc = np.linspace(0.0, length, max(8, N // _COARSE) + 1)
             co = cset.evaluate(sc)
         else:
-            fi = cset.evaluate(s)
+            assert s is not None
+            fi, mid0 = _with_middles(cset, s)
             idx = np.unique(np.round(np.linspace(0, s.size - 1, max(8, N // _COARSE) + 1)).astype(int))
             sc = s[idx]
             co = fi.subset(idx)
@@ -207,10 +234,14 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
     if grid == "adaptive" and coarse is not None:
         s, brk = with_breaks(adapted_grid(coarse[0], coarse[1], coarse[2], task.S, N), breaks,
                              knots)
+    elif s is None:
+        s, brk = with_breaks(uniform, breaks, knots)
+    assert s is not None and brk is not None
     if _viscous(task, s):
         s, brk = with_breaks(_graded_ends(s, task.rest0, task.rest1, N), breaks, knots)
+    mid = None
     if fi is None or fi.s.size != s.size or not np.array_equal(fi.s, s):
-        fi = cset.evaluate(s)
+        fi, mid = _with_middles(cset, s)
     fi, brk = _coulomb_crossings(task, fi, brk)
     s = fi.s
     if task.S.size == 0:
@@ -221,7 +252,15 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
                          "(give finite torque, speed or acceleration limits)")
     cst = const_segments(fi.a, fi.azero)  # segments kept at a constant path acceleration
     cst &= ~brk                            # ... never a break segment: u jumps there
-    return _Fine(s, np.diff(s), brk, fi, cst, coarse)
+    return _Fine(s, np.diff(s), brk, fi, cst, coarse, mid=mid if mid is not None else mid0)
+
+
+def _with_middles(cset: ConstraintSet, s: np.ndarray) -> tuple[Problem, Problem]:
+    """The problem at the points ``s`` and at the middles of their segments, from one
+    evaluation (the rows are pointwise; each part's bounds are computed on its own)."""
+    n = s.size
+    both = cset.evaluate(np.concatenate([s, midpoints(s)]))
+    return both.subset(slice(0, n)), both.subset(slice(n, 2 * n - 1))
 
 
 def _coulomb_crossings(task: _Task, prob: Problem, brk: np.ndarray) -> tuple[Problem, np.ndarray]:
@@ -352,7 +391,19 @@ def _one_solve(task: _Task, fine: _Fine, margin: np.ndarray):
     x0, x_end, N = task.x0, task.x_end, H.size
     U = U0 - margin
     L = L0 + margin
-    mvc = mvc_kernel(a, b, v, U, L, S, vcap, azero, TOL)
+    # a re-solve on the same grid recomputes only what its changed inputs reach (the
+    # velocity limit curve is pointwise, the passes are recurrences): the same numbers
+    prev, fine.last = (fine.last if fine.last is not None and fine.last.p is p else None), None
+    if prev is None:
+        mvc = mvc_kernel(a, b, v, U, L, S, vcap, azero, TOL)
+        redo = np.ones(N, dtype=np.bool_)
+    else:
+        pts = row_any(U != prev.U) | row_any(L != prev.L) | (vcap != prev.vcap)
+        mvc = prev.mvc.copy()
+        k = np.flatnonzero(pts)
+        if k.size:
+            mvc[k] = mvc_kernel(a[k], b[k], v[k], U[k], L[k], S, vcap[k], azero, TOL)
+        redo = pts[:-1] | pts[1:] | (cst != prev.cst)
     if (mvc < 0).any():
         i = int(np.argmax(mvc < 0))
         raise _Failure(point_message(path, p, U, L, i), i)
@@ -360,8 +411,13 @@ def _one_solve(task: _Task, fine: _Fine, margin: np.ndarray):
     if x_end > xcap[N] * (1 + 1e-9):
         raise _Failure(f"sd_end: path speed {np.sqrt(x_end):.4g} is above the velocity "
                        f"limit curve {np.sqrt(xcap[N]):.4g} at {where(path, s[N])}", N)
-    lo, hi, fail, nbis, GS, MS = backward_kernel(a, b, v, U, L, S, azero, cst, xcap,
-                                                 min(x_end, xcap[N]), H, TOL)
+    if prev is None:
+        lo, hi, fail, nbis, nb, GS, MS = cold_backward(a, b, v, U, L, S, azero, cst, xcap,
+                                                       min(x_end, xcap[N]), H, TOL)
+    else:
+        lo, hi, fail, nbis, nb, GS, MS = backward_kernel(
+            a, b, v, U, L, S, azero, cst, xcap, min(x_end, xcap[N]), H, TOL, redo, prev.lo,
+            prev.hi, prev.nb, prev.GS, prev.MS)
     if fail >= 0:
         raise _Failure(stage_message(path, p, fail), fail)
     if not (lo[0] * (1 - 1e-9) - 1e-12 <= x0 <= hi[0] * (1 + 1e-9) + 1e-12):
@@ -376,10 +432,15 @@ def _one_solve(task: _Task, fine: _Fine, margin: np.ndarray):
             f"sd_start: path speed {np.sqrt(x0):.4g} is outside the speeds "
             f"[{np.sqrt(lo[0]):.4g}, {np.sqrt(hi[0]):.4g}] from which the end can be "
             f"reached at {where(path, s[0])}", 0)
-    x, fail = forward_kernel(a, b, v, U, L, S, azero, cst, lo, hi, min(max(x0, lo[0]), hi[0]),
-                             H, TOL, GS, MS)
+    x_start = min(max(x0, lo[0]), hi[0])
+    if prev is None:
+        x, fail = cold_forward(a, b, v, U, L, S, azero, cst, lo, hi, x_start, H, TOL, GS, MS)
+    else:
+        x, fail = forward_kernel(a, b, v, U, L, S, azero, cst, lo, hi, x_start, H, TOL, GS, MS,
+                                 redo, prev.lo, prev.hi, prev.x)
     if fail >= 0:
         raise _Failure(stage_message(path, p, fail), fail)
+    fine.last = _LastSolve(p, U, L, vcap.copy(), cst.copy(), mvc, lo, hi, nb, GS, MS, x)
     u0, u1 = segment_accels(a, b, v, U, L, azero, cst, x, H)
     bound = stretch_margins(x, u0, u1, xcap, H, a, b, c, v, U0, L0, azero, 1.0, False, brk,
                             fine.dev)
@@ -474,14 +535,28 @@ def _probe_and_resolve(task: _Task, fine: _Fine) -> None:
     of the path narrower than the grid) is split at its middle, which becomes a grid point;
     the halves are probed in turn (:mod:`preshape.timeopt._probe`)."""
     n_base = fine.H.size
-    fine.mid = task.cset.evaluate(midpoints(fine.s))
+    m_s = midpoints(fine.s)
+    if fine.mid is None or not np.array_equal(fine.mid.s, m_s):
+        # evaluated with the grid, unless the grid changed since (Coulomb crossings)
+        prev = fine.mid
+        old = None if prev is None else np.isin(m_s, prev.s)
+        if prev is None or old is None or not old.any():
+            fine.mid = task.cset.evaluate(m_s)
+        else:
+            fresh = task.cset.evaluate(m_s[~old])
+            keep = prev.subset(np.flatnonzero(np.isin(prev.s, m_s[old])))
+            order = np.argsort(np.concatenate([keep.s, fresh.s]), kind="stable")
+            fine.mid = keep.join(fresh, order) if fresh.s.size else keep
+    dev = None
     for _ in range(MAX_LEVELS):
         x_est, u_est = _motion_sizes(task, fine)
-        bad = unresolved(fine.p, fine.mid, fine.H, fine.brk, x_est, u_est, task.S)
+        dev = deviations(fine.p, fine.mid, fine.brk)
+        bad = unresolved(fine.p, fine.mid, fine.H, fine.brk, x_est, u_est, task.S, dev)
         if not bad.any() or fine.added >= MAX_ADDED * n_base:
             break
         _split_and_probe(task, fine, bad)
-    fine.dev = deviations(fine.p, fine.mid, fine.brk)
+        dev = None                      # the grid changed
+    fine.dev = deviations(fine.p, fine.mid, fine.brk) if dev is None else dev
     fine.capfac = _chord_caps(fine)
 
 
@@ -559,33 +634,42 @@ def _motion_sizes(task: _Task, fine: _Fine) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(x, 0.0), np.full(fine.H.size, float(ub))
 
 
-def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution, exact: ExactSpeeds) -> None:
+def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution,
+                  exact: ExactSpeeds) -> np.ndarray | None:
     """For the segments whose speed is within :data:`_SPEED_EXACT` of a limit and whose
     interpolated speed rows may be off by more than :data:`_SPEED_TRUST` (relative): the
     path's own speed rows at :data:`SPEED_THETAS` (kept across solves) and at this
-    solution's estimated peak (in ``exact``)."""
+    solution's estimated peak (in ``exact``). Returns the speed ratios of the solution
+    with the path's own rows at the samples but without the peaks (for
+    :func:`~preshape.timeopt._probe.check`), None without speed rows."""
     if fine.p.w.shape[1] == 0:
-        return
+        return None
     assert fine.mid is not None
     exact.peak[:] = False
     ratio, theta, err = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact)
-    near = (ratio.max(axis=1) > 1.0 - _SPEED_EXACT) & ~fine.brk & (err > _SPEED_TRUST)
+    near = (row_max(ratio) > 1.0 - _SPEED_EXACT) & ~fine.brk & (err > _SPEED_TRUST)
     new = np.flatnonzero(near & ~exact.have)
     if new.size:
         th = np.asarray(SPEED_THETAS)
         si = (fine.s[new][:, None] + th[None, :] * fine.H[new][:, None]).ravel()
         exact.w[new] = task.cset.speeds(si).reshape(new.size, th.size, -1)
         exact.have[new] = True
-    near |= exact.have & (ratio.max(axis=1) > 1.0 - _SPEED_EXACT)
+    near |= exact.have & (row_max(ratio) > 1.0 - _SPEED_EXACT)
+    if new.size:
+        # the ratios and peaks of those segments move with the path's own values (the
+        # others are unchanged: each segment is computed alone)
+        r_new, t_new, _ = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact,
+                                       segments=new)
+        ratio[new] = r_new[new]
+        theta[new] = t_new[new]
     if not near.any():
-        return
-    if new.size:          # the peaks move with the path's own values
-        _, theta, _ = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact)
+        return ratio
     idx = np.flatnonzero(near)
     th, w = _refined_peaks(task, fine, sol, idx, theta[idx])
     exact.w_peak[idx] = w
     exact.theta[idx] = th
     exact.peak[idx] = True
+    return ratio
 
 
 def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
@@ -601,9 +685,12 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
 
     def ratios(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         w = task.cset.speeds(s0 + th * H)
+        return w, with_speed(th, w)
+
+    def with_speed(th: np.ndarray, w: np.ndarray) -> np.ndarray:
         d = th * H
         x = sol.x[idx] + 2.0 * sol.u0[idx] * d + (sol.u1[idx] - sol.u0[idx]) / H * d * d
-        return w, w * np.sqrt(np.maximum(x, 0.0))[:, None] * inv[None, :]
+        return w * np.sqrt(np.maximum(x, 0.0))[:, None] * inv[None, :]
 
     best_th = theta.copy()
     best_w, r = ratios(theta)
@@ -613,8 +700,10 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
     d = 1.0 / 16.0
     for _ in range(_PEAK_ROUNDS):
         lo_t, hi_t = np.clip(best_th - d, 0.0, 1.0), np.clip(best_th + d, 0.0, 1.0)
-        w_lo, r_lo = ratios(lo_t)
-        w_hi, r_hi = ratios(hi_t)
+        # both brackets in one evaluation of the path (its rows are pointwise)
+        w2 = task.cset.speeds(np.concatenate([s0 + lo_t * H, s0 + hi_t * H]))
+        w_lo, w_hi = w2[:idx.size], w2[idx.size:]
+        r_lo, r_hi = with_speed(lo_t, w_lo), with_speed(hi_t, w_hi)
         f0, f2 = r_lo[pick, row], r_hi[pick, row]
         f1 = best_r
         a_, b_ = lo_t - best_th, hi_t - best_th          # parabola through (a, f0), (0, f1), (b, f2)
@@ -643,9 +732,9 @@ def _verify_probes(task: _Task, fine: _Fine, sol: _Solution) -> _Solution:
     assert fine.mid is not None          # set by _probe_and_resolve
     exact = ExactSpeeds(fine.H.size, fine.p.w.shape[1])   # the path's own speeds, near limits
     for _ in range(_VERIFY_ITER):
-        _exact_speeds(task, fine, sol, exact)
+        ratio = _exact_speeds(task, fine, sol, exact)
         up, dn, speed = check(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, fine.brk, S,
-                              exact)
+                              exact, ratio)
         bad = (up > _VERIFY_TOL * S) | (dn > _VERIFY_TOL * S)
         fast = speed > 1.0 + 1e-9
         if not bad.any() and not fast.any():
@@ -680,8 +769,9 @@ def _verify_probes(task: _Task, fine: _Fine, sol: _Solution) -> _Solution:
         sol.bisections += nbis
         # the in-segment bound of the new solution may need a wider margin too
         sol.margin = np.maximum(sol.margin, np.where(bound > sol.margin, _SAFETY * bound, 0.0))
-    _exact_speeds(task, fine, sol, exact)
-    up, dn, speed = check(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, fine.brk, S, exact)
+    ratio = _exact_speeds(task, fine, sol, exact)
+    up, dn, speed = check(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, fine.brk, S, exact,
+                          ratio)
     if (up > _VERIFY_TOL * S).any() or (dn > _VERIFY_TOL * S).any() or (speed > 1.0 + 1e-9).any():
         raise InfeasibleError(
             f"the time-optimal solution could not be verified within the limits after "
