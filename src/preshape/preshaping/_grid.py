@@ -251,6 +251,10 @@ def ahead(inp: dict, delay: int) -> dict:
         return inp
     out = dict(inp)
     for key in ("u", "du", "xm"):
-        v = inp[key]
-        out[key] = np.concatenate([v[delay:], np.repeat(v[-1:], min(delay, len(v)), axis=0)])[:len(v)]
+        out[key] = advanced(inp[key], delay)
     return out
+
+
+def advanced(v: np.ndarray, m: int) -> np.ndarray:
+    """``v`` (n, n_joints) advanced by ``m`` samples, the last one held past the end."""
+    return np.concatenate([v[m:], np.repeat(v[-1:], min(m, len(v)), axis=0)])[:len(v)]

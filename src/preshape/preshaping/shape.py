@@ -45,7 +45,7 @@ from ..controllers.linear import PD, PID, DDACascade, PositionServo, TransferFun
 from ..exceptions import InputError
 from ..robots.base import Friction, JointLimits, Robot
 from ..trajectory import Trajectory
-from ._grid import ahead, ends_at_rest, grid_inputs, grid_period, rest_torque, through_lag
+from ._grid import advanced, ahead, ends_at_rest, grid_inputs, grid_period, rest_torque, through_lag
 from ._inverse import auto_tail, check_invertible, controller_polynomials, invert_joint
 from ._safety import check_limits, check_settled, safety_report
 from .reference import Reference
@@ -203,7 +203,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
     t = inp["t"]
     ahead_periods = check_transport_delay(transport_delay, T)
     if ahead_periods:
-        y, yd = _sent_early(y, ahead_periods), _sent_early(yd, ahead_periods)
+        y, yd = advanced(y, ahead_periods), advanced(yd, ahead_periods)
     meta = {"kind": "preshaped reference", "controller": type(controller).__name__,
             "dt": T, "hold": hold, "t_desired_end": float(desired.t[-1]),
             **({"delay": int(delay)} if delay else {}),
@@ -319,11 +319,6 @@ def check_transport_delay(transport_delay: float, T: float | None = None) -> int
         raise InputError(f"transport_delay: {float(L):g} s is not a whole number of the reference's "
                          f"{T:g} s periods")
     return int(m)
-
-
-def _sent_early(v: np.ndarray, m: int) -> np.ndarray:
-    """``v`` (n, n_joints) advanced by ``m`` samples, the last one held."""
-    return np.concatenate([v[m:], np.repeat(v[-1:], min(m, len(v)), axis=0)])[:len(v)]
 
 
 def _check_arguments(desired: Trajectory, controller, hold: str, friction) -> int:
