@@ -223,41 +223,55 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return K
 
 
+@njit(cache=True, inline="always")
+def shepperd_quaternion(m00, m01, m02, m10, m11, m12, m20, m21, m22):
+    """Shepperd's method for one rotation matrix given by its entries (compiled, for
+    kernels): the unit quaternion ``(w, x, y, z)``, ``w >= 0``."""
+    tr = m00 + m11 + m22
+    d21, d02, d10 = m21 - m12, m02 - m20, m10 - m01
+    s21, s02, s10 = m21 + m12, m02 + m20, m10 + m01
+    # the largest of |w|, |x|, |y|, |z| from the diagonal: (2 |q_k|)² = 1 + tr (w) or
+    # 1 + 2 R_kk - tr (x, y, z)
+    if tr >= m00 and tr >= m11 and tr >= m22:
+        r = np.sqrt(max(1.0 + tr, 1e-300))
+        f = 0.5 / r
+        w, x, y, z = 0.5 * r, d21 * f, d02 * f, d10 * f
+    elif m00 >= m11 and m00 >= m22:
+        r = np.sqrt(max(1.0 + m00 - m11 - m22, 1e-300))
+        f = 0.5 / r
+        w, x, y, z = d21 * f, 0.5 * r, s10 * f, s02 * f
+    elif m11 >= m22:
+        r = np.sqrt(max(1.0 + m11 - m00 - m22, 1e-300))
+        f = 0.5 / r
+        w, x, y, z = d02 * f, s10 * f, 0.5 * r, s21 * f
+    else:
+        r = np.sqrt(max(1.0 + m22 - m00 - m11, 1e-300))
+        f = 0.5 / r
+        w, x, y, z = d10 * f, s02 * f, s21 * f, 0.5 * r
+    nrm = np.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0:
+        nrm = -nrm
+    return w / nrm, x / nrm, y / nrm, z / nrm
+
+
+@njit(cache=True, inline="always")
+def rotvec_of_quaternion(w, x, y, z):
+    """The log map of one unit quaternion ``(w, u)``, ``w >= 0`` (compiled, for kernels):
+    the rotation vector ``2 atan2(|u|, w) u / |u|``, rad."""
+    un = np.sqrt(x * x + y * y + z * z)
+    f = 2.0 * np.arctan2(un, w) / un if un > 0 else 2.0 / max(w, 1e-300)
+    return f * x, f * y, f * z
+
+
 @njit(cache=True)
 def _quaternion_kernel(R):
     """Shepperd's method for (n, 3, 3) rotations: unit quaternions (n, 4), ``w >= 0``."""
     n = R.shape[0]
     out = np.empty((n, 4))
     for i in range(n):
-        m00, m11, m22 = R[i, 0, 0], R[i, 1, 1], R[i, 2, 2]
-        tr = m00 + m11 + m22
-        d21, d02, d10 = R[i, 2, 1] - R[i, 1, 2], R[i, 0, 2] - R[i, 2, 0], R[i, 1, 0] - R[i, 0, 1]
-        s21, s02, s10 = R[i, 2, 1] + R[i, 1, 2], R[i, 0, 2] + R[i, 2, 0], R[i, 1, 0] + R[i, 0, 1]
-        # the largest of |w|, |x|, |y|, |z| from the diagonal: (2 |q_k|)² = 1 + tr (w) or
-        # 1 + 2 R_kk - tr (x, y, z)
-        if tr >= m00 and tr >= m11 and tr >= m22:
-            r = np.sqrt(max(1.0 + tr, 1e-300))
-            f = 0.5 / r
-            w, x, y, z = 0.5 * r, d21 * f, d02 * f, d10 * f
-        elif m00 >= m11 and m00 >= m22:
-            r = np.sqrt(max(1.0 + m00 - m11 - m22, 1e-300))
-            f = 0.5 / r
-            w, x, y, z = d21 * f, 0.5 * r, s10 * f, s02 * f
-        elif m11 >= m22:
-            r = np.sqrt(max(1.0 + m11 - m00 - m22, 1e-300))
-            f = 0.5 / r
-            w, x, y, z = d02 * f, s10 * f, 0.5 * r, s21 * f
-        else:
-            r = np.sqrt(max(1.0 + m22 - m00 - m11, 1e-300))
-            f = 0.5 / r
-            w, x, y, z = d10 * f, s02 * f, s21 * f, 0.5 * r
-        nrm = np.sqrt(w * w + x * x + y * y + z * z)
-        if w < 0:
-            nrm = -nrm
-        out[i, 0] = w / nrm
-        out[i, 1] = x / nrm
-        out[i, 2] = y / nrm
-        out[i, 3] = z / nrm
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = shepperd_quaternion(
+            R[i, 0, 0], R[i, 0, 1], R[i, 0, 2], R[i, 1, 0], R[i, 1, 1], R[i, 1, 2],
+            R[i, 2, 0], R[i, 2, 1], R[i, 2, 2])
     return out
 
 
@@ -269,10 +283,5 @@ def _rotvec_kernel(R):
     n = R.shape[0]
     out = np.empty((n, 3))
     for i in range(n):
-        w = q[i, 0]
-        un = np.sqrt(q[i, 1] ** 2 + q[i, 2] ** 2 + q[i, 3] ** 2)
-        f = 2.0 * np.arctan2(un, w) / un if un > 0 else 2.0 / max(w, 1e-300)
-        out[i, 0] = f * q[i, 1]
-        out[i, 1] = f * q[i, 2]
-        out[i, 2] = f * q[i, 3]
+        out[i, 0], out[i, 1], out[i, 2] = rotvec_of_quaternion(q[i, 0], q[i, 1], q[i, 2], q[i, 3])
     return out

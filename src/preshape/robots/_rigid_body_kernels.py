@@ -10,8 +10,37 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..rotations import rotvec_of_quaternion, shepperd_quaternion
+
 REVOLUTE = 0
 PRISMATIC = 1
+
+
+@njit(cache=True)
+def _ancestors(parent, joint):
+    """The joints from the root to ``joint`` (its chain of ancestors, root first): an
+    int64 array whose first ``nc`` entries are they, and ``nc``."""
+    chain = np.empty(parent.shape[0], dtype=np.int64)
+    nc = 0
+    k = joint
+    while k >= 0:
+        chain[nc] = k
+        nc += 1
+        k = parent[k]
+    chain[:nc] = chain[:nc][::-1].copy()
+    return chain, nc
+
+
+@njit(cache=True, inline="always")
+def _axis_rotation(x, y, z, angle):
+    """Rodrigues' rotation by ``angle`` (rad) about the unit axis ``(x, y, z)``: its nine
+    entries, row by row."""
+    c = np.cos(angle)
+    s = np.sin(angle)
+    t = 1.0 - c
+    return (c + t * x * x, t * x * y - s * z, t * x * z + s * y,
+            t * x * y + s * z, c + t * y * y, t * y * z - s * x,
+            t * x * z - s * y, t * y * z + s * x, c + t * z * z)
 
 
 @njit(cache=True)
@@ -22,18 +51,7 @@ def _joint_poses(kind, axis, rot0, trans0, q, R, p):
         y = axis[i, 1]
         z = axis[i, 2]
         if kind[i] == REVOLUTE:
-            c = np.cos(q[i])
-            s = np.sin(q[i])
-            t = 1.0 - c
-            e00 = c + t * x * x
-            e01 = t * x * y - s * z
-            e02 = t * x * z + s * y
-            e10 = t * x * y + s * z
-            e11 = c + t * y * y
-            e12 = t * y * z - s * x
-            e20 = t * x * z - s * y
-            e21 = t * y * z + s * x
-            e22 = c + t * z * z
+            e00, e01, e02, e10, e11, e12, e20, e21, e22 = _axis_rotation(x, y, z, q[i])
             for r in range(3):
                 a0 = rot0[i, r, 0]
                 a1 = rot0[i, r, 1]
@@ -558,14 +576,7 @@ def frame_kinematics_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, 
     V = np.empty((nj, 6))
     A = np.empty((nj, 6))
     # the chain of ancestors of the frame's joint, root first
-    chain = np.empty(nj, dtype=np.int64)
-    nc = 0
-    k = joint
-    while k >= 0:
-        chain[nc] = k
-        nc += 1
-        k = parent[k]
-    chain[:nc] = chain[:nc][::-1].copy()
+    chain, nc = _ancestors(parent, joint)
     for s in range(n):
         _joint_poses(kind, axis, rot0, trans0, q[s], R, p)
         for t in range(nc):
@@ -763,41 +774,11 @@ def _rotation_log(R, P, e):
     m20 = R[2, 0] * P[0, 0] + R[2, 1] * P[0, 1] + R[2, 2] * P[0, 2]
     m21 = R[2, 0] * P[1, 0] + R[2, 1] * P[1, 1] + R[2, 2] * P[1, 2]
     m22 = R[2, 0] * P[2, 0] + R[2, 1] * P[2, 1] + R[2, 2] * P[2, 2]
-    tr = m00 + m11 + m22
-    d21 = m21 - m12
-    d02 = m02 - m20
-    d10 = m10 - m01
-    s21 = m21 + m12
-    s02 = m02 + m20
-    s10 = m10 + m01
-    if tr >= m00 and tr >= m11 and tr >= m22:
-        r = np.sqrt(max(1.0 + tr, 1e-300))
-        f = 0.5 / r
-        w, x, y, z = 0.5 * r, d21 * f, d02 * f, d10 * f
-    elif m00 >= m11 and m00 >= m22:
-        r = np.sqrt(max(1.0 + m00 - m11 - m22, 1e-300))
-        f = 0.5 / r
-        w, x, y, z = d21 * f, 0.5 * r, s10 * f, s02 * f
-    elif m11 >= m22:
-        r = np.sqrt(max(1.0 + m11 - m00 - m22, 1e-300))
-        f = 0.5 / r
-        w, x, y, z = d02 * f, s10 * f, 0.5 * r, s21 * f
-    else:
-        r = np.sqrt(max(1.0 + m22 - m00 - m11, 1e-300))
-        f = 0.5 / r
-        w, x, y, z = d10 * f, s02 * f, s21 * f, 0.5 * r
-    nrm = np.sqrt(w * w + x * x + y * y + z * z)
-    if w < 0:
-        nrm = -nrm
-    w /= nrm
-    x /= nrm
-    y /= nrm
-    z /= nrm
-    un = np.sqrt(x * x + y * y + z * z)
-    g = 2.0 * np.arctan2(un, w) / un if un > 0 else 2.0 / max(w, 1e-300)
-    e[3] = g * x
-    e[4] = g * y
-    e[5] = g * z
+    w, x, y, z = shepperd_quaternion(m00, m01, m02, m10, m11, m12, m20, m21, m22)
+    gx, gy, gz = rotvec_of_quaternion(w, x, y, z)
+    e[3] = gx
+    e[4] = gy
+    e[5] = gz
 
 
 @njit(cache=True)
@@ -829,18 +810,7 @@ def _chain_pass(kind, axis, rot0, trans0, chain, nc, joint, frame_rot, frame_tra
         ty = trans0[i, 1]
         tz = trans0[i, 2]
         if kind[i] == REVOLUTE:
-            c = np.cos(qs[i])
-            s = np.sin(qs[i])
-            u = 1.0 - c
-            e00 = c + u * x * x
-            e01 = u * x * y - s * z
-            e02 = u * x * z + s * y
-            e10 = u * x * y + s * z
-            e11 = c + u * y * y
-            e12 = u * y * z - s * x
-            e20 = u * x * z - s * y
-            e21 = u * y * z + s * x
-            e22 = c + u * z * z
+            e00, e01, e02, e10, e11, e12, e20, e21, e22 = _axis_rotation(x, y, z, qs[i])
         else:
             e00 = 1.0
             e01 = 0.0
@@ -1043,14 +1013,7 @@ def frame_ik_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_tr
     M = np.empty((6, 6))
     F = np.zeros((6, 6))
     piv = np.zeros(6, dtype=np.int64)
-    chain = np.empty(nj, dtype=np.int64)
-    nc = 0
-    k = joint
-    while k >= 0:
-        chain[nc] = k
-        nc += 1
-        k = parent[k]
-    chain[:nc] = chain[:nc][::-1].copy()
+    chain, nc = _ancestors(parent, joint)
     for s in range(n):
         qs = q[s]
         for it in range(max_iter + 1):
