@@ -154,11 +154,14 @@ def hermite_integral(desired: Trajectory, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def grid_inputs(desired: Trajectory, T: float, hold: str, tail: float, friction, robot) -> dict:
+def grid_inputs(desired: Trajectory, T: float, hold: str, tail: float, friction, robot,
+                lagged: bool = False) -> dict:
     """Everything the inverses need on the grid ``t_k = t_0 + k T`` (arrays (n, n_joints)).
 
     ``xbar`` (``"zoh"`` only) is the interval mean of ``x_d`` over ``[t_k, t_k + T)``, for
-    laws whose feedback acts continuously on a held reference.
+    laws whose feedback acts continuously on a held reference; ``step`` (``"zoh"`` with
+    ``lagged``, else None) the change of the applied torque over each period, for
+    :func:`through_lag`.
     """
     t0, t_end = float(desired.t[0]), float(desired.t[-1])
     span = (t_end + tail - t0) / T
@@ -202,7 +205,7 @@ def grid_inputs(desired: Trajectory, T: float, hold: str, tail: float, friction,
         if hold == "foh":
             du = du + np.vstack([np.diff(fr, axis=0), np.zeros((1, nj))])
     step = None
-    if hold == "zoh":   # the change of the applied torque over each period (through_lag)
+    if hold == "zoh" and lagged:   # the change of the applied torque over each period
         tt = np.r_[t, t[-1] + T]
         pts = _pl_value(tb, ub, tt)
         if friction is not None:

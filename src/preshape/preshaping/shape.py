@@ -190,7 +190,7 @@ def preshape(desired: Trajectory | TimeOptimalResult, controller: LinearControll
             tail = max(tail, 2 * T)   # the last sample's backward velocity is at rest
     elif not (np.isfinite(tail) and tail >= 0):
         raise InputError(f"tail: expected a duration >= 0 s, got {tail}")
-    inp = grid_inputs(desired, T, hold, tail, friction, robot)
+    inp = grid_inputs(desired, T, hold, tail, friction, robot, lagged=bool(current_lag))
     law_inputs = ahead(through_lag(inp, current_lag), int(delay))
     z = np.empty_like(inp["x"])
     zd = np.empty_like(z)

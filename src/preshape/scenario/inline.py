@@ -10,11 +10,11 @@ from typing import Any
 import numpy as np
 
 from .. import controllers as C
-from ..exceptions import ScenarioError
+from ..exceptions import InputError, ScenarioError
 from ..robots.base import Friction
 from ..trajectory import read_text
 from .builders import build_controller, build_friction
-from .fields import MAX_CURRENT_LAG, MAX_DELAY, MAX_TRANSPORT_DELAY, Fields
+from .fields import MAX_DELAY, Fields
 
 
 def _inline_table(spec: str, what: str) -> dict:
@@ -171,18 +171,15 @@ def learned_shaping(spec: str) -> dict | None:
             raise ScenarioError(f"--controller {spec}: delay: expected a whole number of samples in "
                                 f"[0, {MAX_DELAY}], got {d!r:.60}")
         out["delay"] = d
-    lag = table.get("current_lag")
-    if lag is not None:
-        if isinstance(lag, bool) or not isinstance(lag, (int, float)) or \
-                not (np.isfinite(lag) and 0 < lag <= MAX_CURRENT_LAG):
-            raise ScenarioError(f"--controller {spec}: current_lag: expected a time constant in "
-                                f"(0, {MAX_CURRENT_LAG:g}] s, got {lag!r:.60}")
-        out["current_lag"] = float(lag)
-    sent = table.get("transport_delay")
-    if sent is not None:
-        if isinstance(sent, bool) or not isinstance(sent, (int, float)) or \
-                not (np.isfinite(sent) and 0 <= sent <= MAX_TRANSPORT_DELAY):
-            raise ScenarioError(f"--controller {spec}: transport_delay: expected a duration in "
-                                f"[0, {MAX_TRANSPORT_DELAY:g}] s, got {sent!r:.60}")
-        out["transport_delay"] = float(sent)
+    from ..preshaping.shape import check_current_lag, check_transport_delay  # shape only needs them
+
+    for key, check in (("current_lag", check_current_lag), ("transport_delay", check_transport_delay)):
+        v = table.get(key)
+        if v is None:
+            continue
+        try:
+            check(v)
+        except InputError as exc:
+            raise ScenarioError(f"--controller {spec}: {exc}") from None
+        out[key] = float(v)
     return out
