@@ -4,8 +4,13 @@ Each measurement is a fresh process, ``python -m preshape plan builtin:dda --out
 as a user types it after ``pip install preshape``:
 
 * cold: numba's kernel cache empty (``NUMBA_CACHE_DIR`` pointed at a new temporary
-  folder), so every kernel the plan touches is compiled; the one line the CLI prints when
-  it compiles (``preshape.warmup.compile_notice``) is checked and reported;
+  folder). The install compiled the plan's 16 kernels ahead of time (``preshape._ahead``,
+  ``ahead_status`` says whether the interpreter uses them): nothing should compile. The one
+  line the CLI prints when it compiles (``preshape.warmup.compile_notice``) is checked and
+  reported;
+* the anchor, side by side: the same cold and warm plans with the compiled-ahead kernels
+  turned off (``PRESHAPE_AHEAD=0``, another empty cache: numba compiles the kernels on first
+  use, as before they were compiled at install), ``cold_plan_jit_s`` and ``warm_plan_jit_s``;
 * warm: the same command again with that cache filled (the best and the median of
   ``--repeat`` runs; the machine is shared, the best is the least disturbed);
 * warm with bytecode (``warm_plan_bytecode_s``): the same, with Python's bytecode of every
@@ -103,6 +108,9 @@ def main() -> int:
         floor_s, _, floor_cpu = best_of(args.repeat, [py, str(floor)], env)
         import_s, import_med, _ = best_of(args.repeat, [py, "-c", "import preshape.cli, preshape.scenario"],
                                           env)
+        probe = ("import preshape.timeopt._segments, preshape._ahead as a; "
+                 "print(a.status()[0])")
+        ahead_status = timed([py, "-c", probe], env)[2].stdout.strip()
         cold_s, cold_cpu, r = timed(plan, env)
         notices = [ln for ln in r.stderr.splitlines() if "compiling numerical kernels" in ln]
         warm_s, warm_med, warm_cpu = best_of(args.repeat, plan, env)
@@ -112,10 +120,16 @@ def main() -> int:
         env_pyc["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
         timed(plan, env_pyc)                             # writes the bytecode
         pyc_s, pyc_med, pyc_cpu = best_of(args.repeat, plan, env_pyc)
+        jit_cache = Path(tmp) / "numba-cache-jit"
+        jit_cache.mkdir()
+        env_jit = dict(env, NUMBA_CACHE_DIR=str(jit_cache), PRESHAPE_AHEAD="0")
+        jit_cold_s, jit_cold_cpu, _ = timed(plan, env_jit)
+        jit_warm_s, _, _ = best_of(args.repeat, plan, env_jit)
 
     out = {
         "scenario": SCENARIO,
         "python": sys.version.split()[0] if py == sys.executable else py,
+        "ahead_status": ahead_status,
         "cold_plan_s": round(cold_s, 3),
         "warm_plan_s": round(warm_s, 3),
         "warm_plan_median_s": round(warm_med, 3),
@@ -135,6 +149,10 @@ def main() -> int:
         "cold_notice_lines": len(notices),
         "cold_notice": notices[0] if notices else None,
         "warm_notice_lines": sum("compiling numerical kernels" in ln for ln in again.stderr.splitlines()),
+        "cold_plan_jit_s": round(jit_cold_s, 3),
+        "cold_plan_jit_cpu_s": round(jit_cold_cpu, 3),
+        "warm_plan_jit_s": round(jit_warm_s, 3),
+        "cold_speedup_vs_jit": round(jit_cold_s / cold_s, 2),
         "goal_cold_s": GOAL_COLD_S,
         "goal_warm_s": GOAL_WARM_S,
         "cold_goal_met": cold_s <= GOAL_COLD_S,
@@ -147,6 +165,8 @@ def main() -> int:
           f"(CPU {floor_cpu:.2f} s); {n_cached} kernels cached")
     print(f"warm plan with bytecode best {pyc_s:.2f} s, median {pyc_med:.2f} s (CPU {pyc_cpu:.2f} s)")
     print(f"cold stderr notice: {notices[0] if notices else '(none)'}")
+    print(f"compiled-ahead kernels: {ahead_status}; anchor without them (numba compiles on first use): "
+          f"cold {jit_cold_s:.2f} s (CPU {jit_cold_cpu:.2f} s), warm {jit_warm_s:.2f} s")
     print(json.dumps(out))
     return 0
 

@@ -11,7 +11,9 @@
 3. from a working folder there, with an empty kernel cache (the venv's own): ``preshape
    list``, ``help scenario``, then ``plan``, ``shape``, ``run`` and ``learn`` (budget 3) on
    ``builtin:dda``, and ``plan`` of a scenario printed by ``preshape list dda`` into the
-   working folder; the first compiling command must print its one-line notice;
+   working folder; the wheel's compiled-ahead kernels must be used (``preshape._ahead``),
+   so the first ``plan`` compiles nothing, and the first command that compiles (``shape``)
+   must print its one-line notice;
 4. ``pip install`` the wheel's ``plot`` extra and ``preshape demo --quick``, checked by
    ``tools/check_demo.py``.
 
@@ -67,7 +69,8 @@ def wheel_check(tmp: Path, python: str) -> None:
     dist, work, source = tmp / "dist", tmp / "work", tmp / "source"
     work.mkdir()
     shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
-        ".git", ".venv*", "build", "dist", "*.egg-info", "__pycache__", ".*_cache", "demo-output"))
+        ".git", ".venv*", "build", "dist", "*.egg-info", "__pycache__", ".*_cache", "demo-output",
+        "*.so", "_kernels_ahead*.json"))
     run([sys.executable, "-m", "build", "--outdir", dist, source], cwd=tmp, env=env,
         label="python -m build (sdist, then the wheel from it)")
     wheels = sorted(dist.glob("preshape-*.whl"))
@@ -78,6 +81,10 @@ def wheel_check(tmp: Path, python: str) -> None:
     check(not missing, f"{wheel.name} lacks {missing}")
     check(not [n for n in names if "__pycache__" in n or n.endswith((".nbi", ".nbc"))],
           f"{wheel.name} carries caches")
+    ahead = [n for n in names if n.startswith("preshape/_kernels_ahead.")]
+    check(len(ahead) == 2 and not wheel.name.endswith("-none-any.whl"),
+          f"{wheel.name}: expected a platform wheel with the compiled-ahead kernels and their "
+          f"build record, found {ahead}")
 
     venv = tmp / "venv"
     run([python, "-m", "venv", venv], cwd=tmp, env=env, label=f"fresh venv ({python})")
@@ -88,6 +95,9 @@ def wheel_check(tmp: Path, python: str) -> None:
     where = run([py, "-c", "import preshape; print(preshape.__file__)"], cwd=work, env=env,
                 label="import preshape").stdout.strip()
     check(Path(where).is_relative_to(venv), f"preshape imported from {where}, not from {venv}")
+    state = run([py, "-c", "import preshape.timeopt._segments, preshape._ahead as a; print(*a.status())"],
+                cwd=work, env=env, label="compiled-ahead kernels").stdout.strip()
+    check(state.startswith("loaded "), f"compiled-ahead kernels not used: {state}")
 
     out = run([exe, "list"], cwd=work, env=env, label="preshape list").stdout
     check("builtin:dda " in out and "builtin:ur5e " in out, f"preshape list:\n{out}")
@@ -97,13 +107,14 @@ def wheel_check(tmp: Path, python: str) -> None:
 
     r = run([exe, "plan", "builtin:dda", "--out", "plan.csv"], cwd=work, env=env,
             label="preshape plan builtin:dda (empty kernel cache)")
-    notices = [ln for ln in r.stderr.splitlines() if NOTICE in ln]
-    check(len(notices) == 1, f"cold plan: expected one notice line on stderr, got:\n{r.stderr}")
+    check(NOTICE not in r.stderr, f"cold plan compiled (its kernels are compiled ahead):\n{r.stderr}")
     r = run([exe, "plan", "builtin:dda", "--out", "plan.csv"], cwd=work, env=env,
             label="preshape plan builtin:dda (warm)")
     check(NOTICE not in r.stderr, f"warm plan: a compile notice:\n{r.stderr}")
-    run([exe, "shape", "plan.csv", "--controller", "dda_paper", "--scenario", "builtin:dda",
-         "--out", "ref.csv"], cwd=work, env=env, label="preshape shape")
+    r = run([exe, "shape", "plan.csv", "--controller", "dda_paper", "--scenario", "builtin:dda",
+             "--out", "ref.csv"], cwd=work, env=env, label="preshape shape (empty kernel cache)")
+    notices = [ln for ln in r.stderr.splitlines() if NOTICE in ln]
+    check(len(notices) == 1, f"cold shape: expected one notice line on stderr, got:\n{r.stderr}")
     run([exe, "run", "builtin:dda", "--reference", "ref.csv", "--out", "run.csv"], cwd=work, env=env,
         label="preshape run builtin:dda")
     run([exe, "learn", "builtin:dda", "--out", "params.json", "--budget", "3", "--quiet"], cwd=work,

@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
+from .._ahead import ahead
 from ..exceptions import InputError
 
 if TYPE_CHECKING:
@@ -666,6 +667,7 @@ def interval(x, v):
     return min(max(lo - 1, 0), x.size - 2)
 
 
+@ahead
 @njit(cache=True)
 def _spline_kernel(s, sd, ud, dd, ivd, dx, dc, cx, cc, gx, gw, tol):
     """:meth:`Spline._derivatives` for a planar or 3-D spline, compiled: ``u(s)`` by the

@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
+from .._ahead import ahead
 from ..exceptions import InputError, PathError
 from .base import Friction, JointLimits, Robot, as_samples
 
@@ -410,6 +411,7 @@ class PlanarArm(Robot):
         return np.stack([a1, a1 + rel], axis=1)
 
 
+@ahead
 @njit(cache=True)
 def _path_dynamics_kernel(q, dq, ddq, absolute, J1, J2, R, G1, G2):
     """``(a, b, c)`` of :meth:`PlanarArm.path_dynamics`."""
@@ -449,6 +451,7 @@ def _path_dynamics_kernel(q, dq, ddq, absolute, J1, J2, R, G1, G2):
     return a, b, c
 
 
+@ahead
 @njit(cache=True)
 def _path_kinematics_kernel(p, dp, ddp, ref, elbow, absolute, l1, l2):
     """``(q, dq, ddq, ok)`` of :meth:`PlanarArm.path_kinematics`; ``ref`` (n, 2): the

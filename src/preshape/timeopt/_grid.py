@@ -10,6 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._ahead import ahead
+
+
 
 _ADAPT_BETA = 0.85  # weight of the adapted density against a uniform one
 
@@ -108,10 +111,22 @@ def adapted_grid(sc, xc, co, S, N):
     return s
 
 
-@njit(cache=True, error_model="numpy")
+@ahead
+@njit(cache=True)
 def _drift_kernel(sc, xc, A, B, C, V, S):
     """``rho`` of :func:`adapted_grid` per coarse segment, shape (N_coarse,) (nan
-    propagates, a zero speed everywhere gives inf or nan: the caller falls back)."""
+    propagates, a zero speed everywhere gives inf or nan: the caller falls back).
+
+    The body is :func:`_drift`, compiled with numpy's error model (a division by zero gives
+    inf or nan instead of raising); this entry point has the default one, which is what the
+    compiled-ahead version of a kernel gets (:mod:`preshape._ahead`).
+    """
+    return _drift(sc, xc, A, B, C, V, S)
+
+
+@njit(cache=True, error_model="numpy")
+def _drift(sc, xc, A, B, C, V, S):
+    """The body of :func:`_drift_kernel`."""
     nc = sc.size - 1
     n = A.shape[1]
     sdm = np.empty(nc)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._ahead import ahead
 from ._reachability import BIG
 
 
@@ -41,7 +42,7 @@ def stretch_margins(x, u0, u1, xcap, H, A, B, Cg, V, U, L, azero, safety, prior,
 
 def chord_estimates(A, B, Cg, V, H) -> tuple[np.ndarray, ...]:
     """The slope-change estimates of :func:`_chords` for the four coefficient arrays."""
-    return _chords(A, H), _chords(B, H), _chords(Cg, H), _chords(V, H)
+    return _chords_ahead(A, H), _chords_ahead(B, H), _chords_ahead(Cg, H), _chords_ahead(V, H)
 
 
 @njit(cache=True)
@@ -75,6 +76,10 @@ def _chords(f, H):
     return out
 
 
+#: :func:`_chords` for calls from Python (margin_kernel calls the dispatcher itself)
+_chords_ahead = ahead(_chords)
+
+
 @njit(cache=True)
 def _raise_to(a, b):
     """``np.maximum(a, b)`` into ``a`` (2-D, same shape), NaN winning as there: a loop, as
@@ -88,6 +93,7 @@ def _raise_to(a, b):
     return a
 
 
+@ahead
 @njit(cache=True)
 def margin_kernel(x, u0, u1, xcap, H, A, B, Cg, V, U, L, azero, safety, prior, dA, dB, dC, dV):
     """Safety margin per point (N+1, n), N·m: ``safety`` times the bound on the distance
@@ -170,6 +176,7 @@ def margin_kernel(x, u0, u1, xcap, H, A, B, Cg, V, U, L, azero, safety, prior, d
     return out
 
 
+@ahead
 @njit(cache=True)
 def sliding_max(M, w):
     """Maximum over a window of ``w`` points on either side, per column, shape like M."""

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from .._ahead import ahead
 from ..exceptions import InfeasibleError, InputError
 from ..paths.base import JointPath
 from ..robots.base import Robot
@@ -243,6 +244,7 @@ def check_rest_ends(path, prob: Problem, rest0: bool, rest1: bool) -> None:
             raise InfeasibleError(msg)
 
 
+@ahead
 @njit(cache=True)
 def limits_kernel(a, c, dq, stop, coulomb, joint, lo, hi, w, vmax, rest0, rest1):
     """Bounds on ``a u + b x + v sqrt(x)`` per row, the speed cap on x, and the rows'

@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._ahead import ahead
+
 BIG = 1e12  # cap on x = sd² where nothing limits the speed (rad²/s² per rad²)
 
 
@@ -137,6 +139,7 @@ NCOEF = 5  # row coefficients: x, y, sqrt(x), sqrt(y), constant
 _STORE_MAX = 4_000_000  # most numbers the backward pass stores for the forward one
 
 
+@ahead
 @njit(cache=True)
 def const_segments(A, azero):
     """Segments touching a zero-inertia point, shape (N,) bool: they keep a constant u."""
@@ -334,6 +337,7 @@ def _x_extreme(y, xlo, xhi, G, m, tol, want_max, P, Q, R, D, C, W):
     return z * z, (D[row] if row >= 0 else 0.0)
 
 
+@ahead
 @njit(cache=True)
 def mvc_kernel(A, B, V, U, L, S, vcap, azero, tol):
     """Maximum velocity curve: largest x at each point with some u satisfying its limits.
@@ -474,6 +478,7 @@ def _static_ok(U, L, S, i, tol):
     return True
 
 
+@ahead
 @njit(cache=True)
 def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol, redo, lo_prev, hi_prev,
                     nb_prev, GS, MS):
@@ -605,6 +610,7 @@ def backward_kernel(A, B, V, U, L, S, azero, cst, xcap, x_end, H, tol, redo, lo_
     return lo, hi, -1, nbis, nb, GS, MS
 
 
+@ahead
 @njit(cache=True)
 def forward_kernel(A, B, V, U, L, S, azero, cst, lo, hi, x_start, H, tol, GS, MS, redo, lo_prev,
                    hi_prev, x_prev):

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._ahead import ahead
+
 
 @njit(cache=True)
 def _interval(A, B, V, U, L, azero, p, w):
@@ -33,6 +35,7 @@ def _interval(A, B, V, U, L, azero, p, w):
     return lo, hi
 
 
+@ahead
 @njit(cache=True)
 def segment_accels(A, B, V, U, L, azero, cst, x, H):
     """Path accelerations ``u0`` (start) and ``u1`` (end) of every segment, shape (N,).
@@ -87,6 +90,7 @@ def _advance(v0, u0, kap, tau):
     return v0 * tau * c1 + u0 * tau * tau * c2, v0 * c0 + u0 * tau * c1
 
 
+@ahead
 @njit(cache=True)
 def speed_dips(x, u0, u1, H):
     """Segments whose quadratic ``x(s)`` falls below a tenth of its smaller end value
@@ -102,6 +106,7 @@ def speed_dips(x, u0, u1, H):
     return out
 
 
+@ahead
 @njit(cache=True)
 def segment_times(x, u0, u1, H):
     """Durations of the segments, shape (N,), s; -1 where the speed vanishes inside.
@@ -160,6 +165,7 @@ def segment_times(x, u0, u1, H):
     return T
 
 
+@ahead
 @njit(cache=True)
 def sample_kernel(seg, tau, s, x, u0, u1, H):
     """Path parameter, speed and acceleration at ``tau`` after the start of segments
