@@ -68,6 +68,34 @@ def test_a_first_plan_compiles_nothing(tmp_path):
     assert not list((tmp_path / "cache").rglob("*.nbi")), "numba compiled something"
 
 
+def test_a_plan_does_not_load_numba(tmp_path):
+    """preshape._jit: with the kernels compiled ahead, a planar plan never imports numba (0.4 s)."""
+    code = ("import sys; from preshape.cli import main; rc = main(['plan', 'builtin:dda', '--out', "
+            "sys.argv[1]]); print('numba' in sys.modules, rc)")
+    env = {k: v for k, v in os.environ.items() if k != "PRESHAPE_AHEAD"}
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "p.csv")], env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert out.stdout.split()[-2:] == ["False", "0"], out.stdout + out.stderr
+
+
+def test_lazy_kernels_become_numba_dispatchers():
+    """Once numba is needed, each recorded kernel is a dispatcher under its module's name, so a
+    kernel calling another compiles (here: margin_kernel calling _chords, through the wrapper)."""
+    from numba.core.registry import CPUDispatcher
+
+    from preshape import _jit
+    from preshape.timeopt import _margins
+
+    x = np.linspace(0.0, 1.0, 6)
+    A = np.outer(x, [1.0, 2.0]) ** 2
+    h = np.diff(x)
+    est = _margins._chords(A, h)   # numba's (the module global, called from Python)
+    assert _jit.numba_loaded()
+    assert isinstance(_margins._chords, CPUDispatcher)
+    assert isinstance(_margins.margin_kernel.jit.real, CPUDispatcher)
+    np.testing.assert_array_equal(est, _margins._chords_ahead(A, h))
+
+
 def _problems():
     two = presets.two_link_arm(gravity=True)
     spline = JointSpline([[0.0, 0.0], [0.8, -0.6], [1.5, 0.4], [2.0, 1.2]])

@@ -206,7 +206,7 @@ _TRACE: list[tuple[str, tuple]] | None = None
 
 def _arguments(signature: str) -> list[str]:
     """The argument types of a signature in :data:`KERNELS`' notation, as written there."""
-    depth, start = 0, None
+    depth, start = 0, 0
     for k in range(len(signature) - 1, -1, -1):   # the parenthesis closing at the end
         ch = signature[k]
         depth += ch == ")"

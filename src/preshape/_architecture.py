@@ -16,10 +16,11 @@ from __future__ import annotations
 #: Stages from the bottom up: ``(name, units, what they hold)``. A unit is a top-level
 #: module or subpackage name of :mod:`preshape`.
 STAGES: tuple[tuple[str, tuple[str, ...], str], ...] = (
-    ("foundation", ("exceptions", "_version", "_architecture", "_lazy", "_ahead", "trajectory",
+    ("foundation", ("exceptions", "_version", "_architecture", "_lazy", "_jit", "_ahead", "trajectory",
                     "ros2", "plotting", "rotations"),
      "exceptions and warnings; the Trajectory data type and its files (ROS 2 messages too); "
-     "figure helpers; rotations; the subpackages' lazy namespaces; kernels compiled ahead"),
+     "figure helpers; rotations; the subpackages' lazy namespaces; numba loaded on first use; "
+     "kernels compiled ahead"),
     ("robot models", ("robots",),
      "the Robot interface, planar arms, URDF/MJCF arms through Pinocchio, compiled dynamics"),
     ("paths, controllers, metrics", ("paths", "controllers", "metrics"),

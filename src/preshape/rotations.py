@@ -18,7 +18,7 @@ Every function is vectorized over the leading axes.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ._jit import njit
 from numpy.typing import ArrayLike
 
 from .exceptions import InputError

@@ -24,7 +24,9 @@ import time
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
+
+from ._jit import when_numba
 
 #: First-use time (s) of each CLI command with an empty kernel cache, the figure
 #: :func:`compile_notice` announces: CPU time measured on a 2-core machine for the DDA
@@ -86,22 +88,33 @@ def compile_notice(command: str, stream: TextIO | None = None) -> Iterator[_Noti
     if command not in EXPECTED_COMPILE_S:
         yield None
         return
-    from numba.core import event
-
     notice = _Notice(command, EXPECTED_COMPILE_S[command], stream)
+    listening: list[Any] = []
 
-    class Listener(event.Listener):
-        def on_start(self, ev):
-            notice.start(ev)
+    def listen() -> None:   # from the moment numba is loaded for preshape's kernels
+        from numba.core import event
 
-        def on_end(self, ev):
-            pass
+        class Listener(event.Listener):
+            def on_start(self, ev):
+                notice.start(ev)
+
+            def on_end(self, ev):
+                pass
+
+        listener = Listener()
+        event.register("numba:compile", listener)
+        listening.append((event, listener))
 
     _ACTIVE.append(notice)
+    if "numba" in sys.modules:   # someone loaded it: kernels may compile any time
+        listen()
+    cancel = when_numba(listen) if not listening else (lambda: None)
     try:
-        with event.install_listener("numba:compile", Listener()):
-            yield notice
+        yield notice
     finally:
+        cancel()
+        for event, listener in listening:
+            event.unregister("numba:compile", listener)
         _ACTIVE.remove(notice)
 
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from .. import controllers as ctl
 from ..exceptions import InputError, joint_name

@@ -8,7 +8,7 @@ Newton steps and exact rates solve thousands of them per evaluation.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 
 @njit(cache=True)

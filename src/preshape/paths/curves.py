@@ -22,7 +22,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 from numpy.typing import ArrayLike
 
 from .._ahead import ahead

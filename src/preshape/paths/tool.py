@@ -101,7 +101,7 @@ At every node of the reference table (and every sub-step, below) a
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 from numpy.typing import ArrayLike
 
 from ..exceptions import InputError, PathError

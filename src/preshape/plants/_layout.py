@@ -11,7 +11,7 @@ is the planar arm's dynamics, shared by the general and the planar fast kernels.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 #: Controller laws (``law``) of the kernels.
 LAW_PD, LAW_SERVO, LAW_PID, LAW_DDA, LAW_INDUSTRIAL, LAW_DTF, LAW_CONT = 0, 1, 2, 3, 4, 5, 10

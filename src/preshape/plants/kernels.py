@@ -50,7 +50,9 @@ import contextlib
 from collections.abc import Callable, Iterator
 
 import numpy as np
-from numba import njit, objmode, prange
+from numba import objmode, prange
+
+from .._jit import njit
 
 from .kernels_planar import planar2_breakaway, rk4_planar2
 from ._layout import (B_B, B_COUL, B_ROTOR, B_TLIM, B_U, B_VISC, B_Y0, B_Y1, B_YD0, B_YD1,

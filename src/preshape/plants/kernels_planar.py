@@ -10,7 +10,7 @@ arguments. The tests compare both paths.
 
 from __future__ import annotations
 
-from numba import njit
+from .._jit import njit
 
 from ._layout import B_B, B_COUL, B_ROTOR, B_TLIM, B_U, B_VISC, H_LAG, H_MODEL, HEAD, planar2
 

@@ -11,7 +11,7 @@ Derivations in ``docs/preshaping.md``.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from ..controllers.linear import PD, PID, DDACascade, PositionServo, TransferFunction
 from ..exceptions import ControllerError, joint_name

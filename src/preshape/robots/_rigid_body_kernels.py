@@ -8,7 +8,7 @@ joint's own frame, batched over samples; conventions in :mod:`preshape.robots.ri
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from ..rotations import rotvec_of_quaternion, shepperd_quaternion
 

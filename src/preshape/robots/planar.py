@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 from numpy.typing import ArrayLike
 
 from .._ahead import ahead

@@ -10,7 +10,7 @@ segment's motion), :func:`sliding_max` widens a margin over neighbouring points,
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from .._ahead import ahead
 from ._reachability import BIG

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from numba import njit
+from .._jit import njit
 
 from ._margins import chord_estimates
 from ._problem import Problem

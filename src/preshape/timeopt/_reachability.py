@@ -22,7 +22,7 @@ candidate. Constraint rows are scaled by the joint's torque scale so ``tol`` is 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from .._ahead import ahead
 

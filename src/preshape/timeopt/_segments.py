@@ -9,7 +9,7 @@ form (Stumpff functions) for the segment durations, :func:`sample_kernel` sample
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from .._ahead import ahead
 

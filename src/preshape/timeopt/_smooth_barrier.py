@@ -36,7 +36,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from ._smooth_kernels import (hessian_blocks, jt_vector, log_barrier, objective_kernel,
                               rows_kernel, slacks_kernel)

@@ -23,7 +23,7 @@ and its gradient over the four slots; the interior-point method
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 #: Number of features per sample point (see the module docstring).
 N_FEAT = 6
