@@ -36,7 +36,7 @@ def _status_in(package_parent: Path, env_extra: dict[str, str] | None = None) ->
 def test_the_install_built_and_uses_them():
     # the project's own install (make install, pip install of the wheel) builds the extension
     state, detail = _ahead.status()
-    assert state == "loaded", detail
+    assert state == "loaded", f"{state}: {detail} (rebuild: pip install --no-deps -e ., or make test)"
 
 
 def test_table_is_what_a_plan_calls(tmp_path):
@@ -177,3 +177,18 @@ def test_stale_and_off(tmp_path):
     for so in copy.glob("_kernels_ahead*"):
         so.unlink()
     assert _status_in(copy.parent) == "missing"
+
+
+def test_matcher_reads_every_notation_of_the_table():
+    """Read-only arrays, None and scalars, as tools/ahead_table.py writes them."""
+    m = _ahead._matcher("float64[::1](Array(int64, 1, 'C', readonly=True), none, float64[:, ::1], "
+                        "boolean, int64, float64)")
+    ro = np.arange(3)
+    ro.flags.writeable = False
+    good = (ro, None, np.zeros((2, 2)), True, 3, 1.5)
+    assert m(good)
+    for k, bad in [(0, np.arange(3)), (1, 0), (2, np.zeros((2, 2)).T), (3, 1), (4, 3.0), (5, 2),
+                   (4, 2**63)]:
+        args = list(good)
+        args[k] = bad
+        assert not m(tuple(args)), (k, bad)

@@ -15,7 +15,7 @@ from preshape import scenario
 from preshape.cli import main
 from preshape.exceptions import ScenarioError
 from preshape.scenario import builtin
-from preshape.warmup import EXPECTED_COMPILE_S, compile_notice
+from preshape.warmup import compile_notice, expected_compile_s
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "scenarios"
@@ -130,7 +130,7 @@ def test_compile_notice_is_one_line_only_when_a_preshape_kernel_compiles():
     lines = out.getvalue().splitlines()
     assert notice.fired and len(lines) == 1
     assert lines[0].startswith("preshape plan: compiling numerical kernels on first use, about "
-                               f"{EXPECTED_COMPILE_S['plan']:.0f} s")
+                               f"{expected_compile_s('plan')[0]:.0f} s")
     out = io.StringIO()
     with compile_notice("plan", out) as notice:
         kernel(3)               # compiled already: nothing to say
@@ -152,3 +152,17 @@ def test_warmup_command_runs_preshape_warmup(monkeypatch):
 
     monkeypatch.setattr(preshape.warmup, "main", lambda: 7)
     assert main(["warmup"]) == 7
+
+
+def test_compile_notice_says_why_the_compiled_ahead_kernels_are_not_used(monkeypatch):
+    from preshape import _ahead
+    from preshape.warmup import EXPECTED_COMPILE_JIT_S
+
+    monkeypatch.setattr(_ahead, "status", lambda: ("stale", "the kernels' source changed after it was built"))
+    out = io.StringIO()
+    with compile_notice("plan", out):
+        _kernel("preshape.fake_kernels")(1)
+    line = out.getvalue().strip()
+    assert f"about {EXPECTED_COMPILE_JIT_S['plan']:.0f} s" in line
+    assert line.endswith("the kernels compiled at install are stale: the kernels' source changed after it "
+                         "was built)")

@@ -24,8 +24,10 @@ def render(t) -> str:
     from numba.core import types
 
     if isinstance(t, types.Array):
-        if t.mutable is False:
-            raise SystemExit(f"read-only array argument {t}: not supported ahead of time")
+        if not t.mutable:
+            if t.layout != "C":
+                raise SystemExit(f"read-only array argument {t}: only C layout ahead of time")
+            return f"Array({render(t.dtype)}, {t.ndim}, 'C', readonly=True)"
         dims = [":"] * t.ndim
         if t.layout == "C":
             dims[-1] = "::1"
@@ -40,6 +42,8 @@ def render(t) -> str:
         return "Tuple((" + ", ".join(render(x) for x in t.types) + ("," if len(t) == 1 else "") + "))"
     if isinstance(t, (types.Integer, types.Float)):
         return str(t)
+    if isinstance(t, types.NoneType):
+        return "none"
     raise SystemExit(f"argument type {t!r} has no notation here")
 
 

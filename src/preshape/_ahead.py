@@ -232,15 +232,19 @@ def _matcher(signature: str) -> Callable[[tuple], bool]:
 
     The extension's own wrappers do not check: they would read an int64 array as float64, a
     strided array as contiguous, a 2-D array as 1-D. So only exact matches go there: arrays of
-    the dtype, the dimension and, for C layout, C-contiguous, aligned and writeable; scalars
-    of the Python or numpy type that numba types as the listed one.
+    the dtype, the dimension, aligned, writeable or not as listed and, for C layout,
+    C-contiguous; scalars of the Python or numpy type that numba types as the listed one.
     """
     import numpy as np
 
-    scalars = {"float64": (float, np.float64), "int64": (int, np.int64), "boolean": (bool, np.bool_)}
+    scalars = {"float64": (float, np.float64), "int64": (int, np.int64), "boolean": (bool, np.bool_),
+               "none": (type(None),)}
     specs: list[tuple] = []
     for arg in _arguments(signature):
-        if "[" in arg:
+        if arg.startswith("Array(") and arg.endswith(", 'C', readonly=True)"):
+            dtype, ndim = arg[6:].split(",")[:2]
+            specs.append(("readonly", np.dtype("bool" if dtype == "boolean" else dtype), int(ndim), True))
+        elif "[" in arg:
             dtype, dims = arg[:-1].split("[")
             parts = [d.strip() for d in dims.split(",")]
             if any(d not in (":", "::1") for d in parts) or parts[:-1].count("::1"):
@@ -259,11 +263,12 @@ def _matcher(signature: str) -> Callable[[tuple], bool]:
             return False
         for v, spec in zip(values, specs, strict=True):
             kind = spec[0]
-            if kind == "array":
+            if kind == "array" or kind == "readonly":
                 if type(v) is not ndarray or v.dtype != spec[1] or v.ndim != spec[2]:
                     return False
                 flags = v.flags
-                if not (flags.aligned and flags.writeable) or (spec[3] and not flags.c_contiguous):
+                if not flags.aligned or flags.writeable != (kind == "array") or (
+                        spec[3] and not flags.c_contiguous):
                     return False
             elif type(v) not in spec[1] or (kind == "int" and not -2**63 <= v < 2**63):
                 return False

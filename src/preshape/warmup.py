@@ -29,19 +29,49 @@ from typing import Any, TextIO
 from ._jit import when_numba
 
 #: First-use time (s) of each CLI command with an empty kernel cache, the figure
-#: :func:`compile_notice` announces: CPU time measured on a 2-core machine for the DDA
-#: scenario (benchmarks/bench_startup.py for ``plan``; ``learn`` with 3 trials, ``demo``
-#: the quick one, which is what ``warmup`` runs). Robots with other kernels (rigid-body
-#: dynamics of 6-joint arms) compile those on top.
-EXPECTED_COMPILE_S = {"plan": 20.0, "run": 40.0, "shape": 5.0, "learn": 50.0, "demo": 80.0,
+#: :func:`compile_notice` announces when the kernels compiled at install are used
+#: (:mod:`preshape._ahead`): CPU time measured on a 2-core machine for the DDA scenario
+#: (``learn`` with 3 trials, ``demo`` the quick one, which is what ``warmup`` runs). A plan
+#: of a planar arm compiles nothing then; ``plan`` is the figure of the shipped UR5e line
+#: (rigid-body, tool-path and smooth-solver kernels).
+EXPECTED_COMPILE_S = {"plan": 50.0, "run": 30.0, "shape": 5.0, "learn": 35.0, "demo": 80.0,
                       "warmup": 110.0}
+#: The same without the compiled-ahead kernels (not built, stale, or ``PRESHAPE_AHEAD=0``):
+#: numba compiles the planar plan's kernels too (``plan``: the DDA's, benchmarks/bench_startup.py).
+EXPECTED_COMPILE_JIT_S = {"plan": 20.0, "run": 40.0, "shape": 5.0, "learn": 50.0, "demo": 80.0,
+                          "warmup": 110.0}
+
+
+def expected_compile_s(command: str) -> tuple[float, str]:
+    """The first-use compile time :func:`compile_notice` announces for ``command``.
+
+    Parameters
+    ----------
+    command : str
+        A key of :data:`EXPECTED_COMPILE_S`.
+
+    Returns
+    -------
+    seconds : float
+        From :data:`EXPECTED_COMPILE_S` when the compiled-ahead kernels are used, from
+        :data:`EXPECTED_COMPILE_JIT_S` otherwise.
+    why : str
+        Empty, or why the compiled-ahead kernels are not used (for the notice).
+    """
+    from ._ahead import status
+
+    state, detail = status()
+    if state == "loaded":
+        return EXPECTED_COMPILE_S[command], ""
+    why = "" if state == "off" else f"; the kernels compiled at install are {state}: {detail}"
+    return EXPECTED_COMPILE_JIT_S[command], why
 
 
 class _Notice:
     """What a ``numba:compile`` listener does: one line when the first preshape kernel compiles."""
 
-    def __init__(self, command: str, seconds: float, stream: TextIO | None) -> None:
-        self.command, self.seconds, self.stream = command, seconds, stream
+    def __init__(self, command: str, seconds: float, stream: TextIO | None, why: str = "") -> None:
+        self.command, self.seconds, self.stream, self.why = command, seconds, stream, why
         self.fired = False
 
     def start(self, ev) -> None:
@@ -54,8 +84,8 @@ class _Notice:
         hint = "" if self.command == "warmup" else "; 'preshape warmup' compiles all of them"
         with contextlib.suppress(OSError, ValueError):   # a closed stderr must not stop the work
             print(f"preshape {self.command}: compiling numerical kernels on first use, about "
-                  f"{self.seconds:.0f} s (once: they are cached{hint})", file=self.stream or sys.stderr,
-                  flush=True)
+                  f"{self.seconds:.0f} s (once: they are cached{hint}{self.why})"[:400],
+                  file=self.stream or sys.stderr, flush=True)
 
 
 _ACTIVE: list[_Notice] = []
@@ -88,7 +118,8 @@ def compile_notice(command: str, stream: TextIO | None = None) -> Iterator[_Noti
     if command not in EXPECTED_COMPILE_S:
         yield None
         return
-    notice = _Notice(command, EXPECTED_COMPILE_S[command], stream)
+    seconds, why = expected_compile_s(command)
+    notice = _Notice(command, seconds, stream, why)
     listening: list[Any] = []
 
     def listen() -> None:   # from the moment numba is loaded for preshape's kernels
