@@ -77,9 +77,9 @@ def compile_ahead(target: Path) -> None:
     ahead = importlib.import_module("preshape._ahead")
     cc = CC(target.name.split(".")[0])
     cc.output_dir, cc.output_file = str(target.parent), target.name
-    for module, function, signature in ahead.KERNELS:
+    for module, function, signature, name in ahead.exports():
         kernel = getattr(importlib.import_module(module), function)
-        cc.export(ahead.symbol(module, function), signature)(getattr(kernel, "jit", kernel).py_func)
+        cc.export(name, signature)(getattr(kernel, "jit", kernel).py_func)
     target.parent.mkdir(parents=True, exist_ok=True)
     cc.compile()
     root = ROOT / "src" / "preshape"

@@ -40,11 +40,12 @@ def test_the_install_built_and_uses_them():
 
 
 def test_table_is_what_a_plan_calls(tmp_path):
-    """Every listed kernel is called by a plan of each planar scenario with exactly its listed
-    types (tools/ahead_table.py rewrites the table when this fails)."""
+    """Every listed kernel is called by a plan of the shipped planar and six-joint scenarios with
+    exactly its listed types (tools/ahead_table.py rewrites the table when this fails)."""
+    pytest.importorskip("pinocchio")   # the UR5e's model (its kernels need no Pinocchio)
     listed = {_ahead.symbol(m, f) for m, f, _ in _ahead.KERNELS}
     seen: set[str] = set()
-    for name in ("builtin:dda", "builtin:two_link_line"):
+    for name in ("builtin:dda", "builtin:two_link_line", "builtin:ur5e_line"):
         with _ahead.traced() as calls:
             assert cli(["plan", name, "--out", str(tmp_path / "plan.csv")]) == 0
         called = {sym for sym, _ in calls}
@@ -57,15 +58,28 @@ def test_table_is_what_a_plan_calls(tmp_path):
     assert seen == listed, listed ^ seen
 
 
-def test_a_first_plan_compiles_nothing(tmp_path):
-    """With an empty kernel cache, planning the DDA prints no compile notice and compiles nothing."""
+@pytest.mark.parametrize("scenario", ["builtin:dda", "builtin:ur5e_line"])
+def test_a_first_plan_compiles_nothing(tmp_path, scenario):
+    """With an empty kernel cache, planning the DDA (or the UR5e's tool line: rigid-body
+    dynamics, tool-path IK, smooth solver) prints no compile notice and compiles nothing."""
+    if scenario == "builtin:ur5e_line":
+        pytest.importorskip("pinocchio")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     env.pop("PRESHAPE_AHEAD", None)
-    out = subprocess.run([sys.executable, "-m", "preshape", "plan", "builtin:dda", "--out",
+    out = subprocess.run([sys.executable, "-m", "preshape", "plan", scenario, "--out",
                           str(tmp_path / "p.csv")], env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert "compiling" not in out.stderr, out.stderr
     assert not list((tmp_path / "cache").rglob("*.nbi")), "numba compiled something"
+
+
+def test_six_joint_plan_same_numbers_as_numba(tmp_path):
+    """The UR5e's tool line planned with the compiled-ahead kernels and with numba's: the same file."""
+    pytest.importorskip("pinocchio")
+    assert cli(["plan", "builtin:ur5e_line", "--out", str(tmp_path / "ahead.csv")]) == 0
+    with _ahead.disabled():
+        assert cli(["plan", "builtin:ur5e_line", "--out", str(tmp_path / "numba.csv")]) == 0
+    assert (tmp_path / "ahead.csv").read_bytes() == (tmp_path / "numba.csv").read_bytes()
 
 
 def test_a_plan_does_not_load_numba(tmp_path):

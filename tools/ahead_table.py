@@ -47,15 +47,16 @@ def render(t) -> str:
     raise SystemExit(f"argument type {t!r} has no notation here")
 
 
-def _pieces(text: str, width: int = 96) -> list[str]:
-    """``text`` cut after ", " into pieces of at most about ``width`` characters."""
-    out, cur = [], ""
-    for part in text.split(", "):
-        if cur and len(cur) + len(part) + 2 > width:
-            out.append(cur + ", ")
+def _pieces(ret: str, args: list[str], width: int = 96) -> list[str]:
+    """``ret(args)`` cut between arguments into pieces of at most about ``width`` characters."""
+    out, cur = [], ret + "("
+    for k, arg in enumerate(args):
+        part = arg + (", " if k < len(args) - 1 else ")")
+        if len(cur) + len(part) > width and cur.strip():
+            out.append(cur)
             cur = part
         else:
-            cur = part if not cur else cur + ", " + part
+            cur += part
     return out + [cur]
 
 
@@ -87,13 +88,13 @@ def main(scenarios: list[str]) -> int:
     for d in top.values():
         for sig in d.signatures:
             full = d.overloads[sig].signature
-            text = render(full.return_type) + "(" + ", ".join(render(a) for a in full.args) + ")"
-            rows.append((d.py_func.__module__, d.py_func.__name__, text))
+            rows.append((d.py_func.__module__, d.py_func.__name__, render(full.return_type),
+                         [render(a) for a in full.args]))
     rows.sort()
     print("KERNELS: tuple[tuple[str, str, str], ...] = (")
-    for mod, fn, text in rows:
-        print(f"    ({mod!r}, {fn!r},")
-        print("\n".join(f"     {piece!r}" for piece in _pieces(text)) + "),")
+    for mod, fn, ret, args in rows:
+        print(f'    ("{mod}", "{fn}",')
+        print("\n".join(f'     "{piece}"' for piece in _pieces(ret, args)) + "),")
     print(")")
     return 0
 

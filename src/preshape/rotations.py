@@ -18,6 +18,7 @@ Every function is vectorized over the leading axes.
 from __future__ import annotations
 
 import numpy as np
+from ._ahead import ahead
 from ._jit import njit
 from numpy.typing import ArrayLike
 
@@ -275,6 +276,7 @@ def _quaternion_kernel(R):
     return out
 
 
+@ahead
 @njit(cache=True)
 def _rotvec_kernel(R):
     """Log map of (n, 3, 3) rotations: rotation vectors (n, 3), ``2 atan2(|u|, w) u / |u|``

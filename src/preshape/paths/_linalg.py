@@ -8,9 +8,11 @@ Newton steps and exact rates solve thousands of them per evaluation.
 from __future__ import annotations
 
 import numpy as np
+from .._ahead import ahead
 from .._jit import njit
 
 
+@ahead
 @njit(cache=True)
 def solve_kernel(A, b, out):  # pragma: no cover - compiled
     """``out[i] = A[i]^-1 b[i]`` by Gaussian elimination with partial pivoting (as LAPACK's

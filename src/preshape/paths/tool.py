@@ -101,6 +101,7 @@ At every node of the reference table (and every sub-step, below) a
 from __future__ import annotations
 
 import numpy as np
+from .._ahead import ahead
 from .._jit import njit
 from numpy.typing import ArrayLike
 
@@ -149,6 +150,7 @@ def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return batched_solve(A, b)
 
 
+@ahead
 @njit(cache=True)
 def _hermite_kernel(sr, Q, dQ, ddQr, ddQl, s):  # pragma: no cover - compiled
     """Quintic Hermite interpolant at ``s`` of the table ``sr`` (nodes), ``Q``, ``dQ``

@@ -8,6 +8,7 @@ joint's own frame, batched over samples; conventions in :mod:`preshape.robots.ri
 from __future__ import annotations
 
 import numpy as np
+from .._ahead import ahead
 from .._jit import njit
 
 from ..rotations import rotvec_of_quaternion, shepperd_quaternion
@@ -133,6 +134,7 @@ def _joint_force(kind, axis, F, i):
     return axis[i, 0] * F[i, 0] + axis[i, 1] * F[i, 1] + axis[i, 2] * F[i, 2]
 
 
+@ahead
 @njit(cache=True)
 def rnea_kernel(parent, kind, axis, rot0, trans0, mass, first_moment, origin_inertia, armature,
                 gravity, q, qd, qdd):
@@ -384,6 +386,7 @@ def mass_matrix_kernel(parent, kind, axis, rot0, trans0, mass, first_moment, ori
     return out
 
 
+@ahead
 @njit(cache=True)
 def path_coefficients_kernel(parent, kind, axis, rot0, trans0, mass, first_moment, origin_inertia,
                              armature, gravity, q, dq, ddq):
@@ -533,6 +536,7 @@ def path_coefficients_kernel(parent, kind, axis, rot0, trans0, mass, first_momen
     return a_out, b_out, c_out
 
 
+@ahead
 @njit(cache=True)
 def frame_kinematics_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_trans,
                             q, qd, want_jacobian, want_acceleration):
@@ -966,6 +970,7 @@ def _chain_bias(kind, chain, nc, Z, O, pose, jac, qd, acc):
             sz += w * zz
 
 
+@ahead
 @njit(cache=True)
 def frame_ik_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_trans, q_start,
                     p_target, R_target, v, dv, min_steps, max_iter, tol, max_step):

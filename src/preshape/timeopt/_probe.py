@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._ahead import ahead
 from .._jit import njit
 
 from ._margins import chord_estimates
@@ -247,6 +248,7 @@ def _ratio_at(tt, c, slopes, f, x0, u0, kap, H, vmax):
     return w * np.sqrt(max(x0 + 2.0 * u0 * d + kap * d * d, 0.0)) / vmax
 
 
+@ahead
 @njit(cache=True)
 def _speed_kernel(th, B5, B4, C5, x, u0, u1, H, gw, wm, gdw, mdw, vmax, have, wex, peak,
                   theta_p, wpk, seg):

@@ -36,6 +36,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from .._ahead import ahead
 from .._jit import njit
 
 from ._smooth_kernels import (hessian_blocks, jt_vector, log_barrier, objective_kernel,
@@ -131,6 +132,7 @@ class Model:
 
 
 # ------------------------------------------------------------------ the KKT system
+@ahead
 @njit(cache=True)
 def _band(Hb, eq, fixed, N):
     """The KKT matrix in row band storage, room for the fill of row pivoting:
@@ -168,6 +170,7 @@ def _band(Hb, eq, fixed, N):
     return B
 
 
+@ahead
 @njit(cache=True)
 def _band_lu(B, piv):
     """LU factorization with partial (row) pivoting of a band matrix with 4 sub- and 4
@@ -203,6 +206,7 @@ def _band_lu(B, piv):
     return True
 
 
+@ahead
 @njit(cache=True)
 def _band_solve(B, piv, b):
     """Solve with the factors of :func:`_band_lu` (``b`` (n,) overwritten)."""
@@ -251,6 +255,7 @@ class KKT:
         return full[self.pos]
 
 
+@ahead
 @njit(cache=True)
 def _max_diag(Hb):
     top = 0.0
@@ -283,6 +288,7 @@ def _log_acc(prod, logb, a):
     return prod, logb
 
 
+@ahead
 @njit(cache=True)
 def _centre(v, lo, hi, l_lo, l_hi, c_lo, c_hi, i_lo, i_hi, W):
     """Slacks and their inverses (0 where the bound is absent), the weights ``W_r =
@@ -325,6 +331,7 @@ def _jdot(rseg, g, dy, r):
     return g[r, 0] * dy[base] + g[r, 1] * dy[base + 1] + g[r, 2] * dy[base + 2] + g[r, 3] * dy[base + 3]
 
 
+@ahead
 @njit(cache=True)
 def _direction(rseg, g, dy, c_lo, c_hi, i_lo, i_hi, l_lo, l_hi, rho_lo, rho_hi, dv, dl_lo, dl_hi,
                tau):
@@ -361,6 +368,7 @@ def _direction(rseg, g, dy, c_lo, c_hi, i_lo, i_hi, l_lo, l_hi, rho_lo, rho_hi, 
     return slope, ap, ad
 
 
+@ahead
 @njit(cache=True)
 def _affine_mu(c_lo, c_hi, l_lo, l_hi, dv, dl_lo, dl_hi, ap, ad):
     """``Σ (c + ap dc)(λ + ad dλ)`` over the terms (complementarity after the affine step)."""
@@ -373,6 +381,7 @@ def _affine_mu(c_lo, c_hi, l_lo, l_hi, dv, dl_lo, dl_hi, ap, ad):
     return s
 
 
+@ahead
 @njit(cache=True)
 def _corrector_rho(c_lo, c_hi, i_lo, i_hi, dv, dl_lo, dl_hi, smu, corr, rho_lo, rho_hi, rho):
     """Targets ``rho = (σμ - dc_aff dλ_aff) / c`` per term (the second-order term only if
@@ -390,6 +399,7 @@ def _corrector_rho(c_lo, c_hi, i_lo, i_hi, dv, dl_lo, dl_hi, smu, corr, rho_lo, 
         rho[r] = a - b
 
 
+@ahead
 @njit(cache=True)
 def _trial(v, lo, hi, c_lo, c_hi, tau, n_lo, n_hi):
     """Slacks of a trial point; returns ``(every new slack at least 1 - tau of the old
@@ -413,6 +423,7 @@ def _trial(v, lo, hi, c_lo, c_hi, tau, n_lo, n_hi):
     return True, logb - np.log(prod)
 
 
+@ahead
 @njit(cache=True)
 def _curved_step(c_lo, c_hi, n_lo, n_hi, dv, step, tau):
     """A shorter step after the trial ``step`` left a slack below ``1 - tau`` of its old
@@ -451,6 +462,7 @@ def _curved_step(c_lo, c_hi, n_lo, n_hi, dv, step, tau):
     return min(a_new, 0.99 * step)
 
 
+@ahead
 @njit(cache=True)
 def _update(c_lo, c_hi, l_lo, l_hi, dl_lo, dl_hi, ad, mu, kappa):
     """``λ += ad dλ``, then kept within ``[μ / (κ c), κ μ / c]`` (zero on absent bounds)."""

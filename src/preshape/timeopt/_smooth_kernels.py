@@ -23,6 +23,7 @@ and its gradient over the four slots; the interior-point method
 from __future__ import annotations
 
 import numpy as np
+from .._ahead import ahead
 from .._jit import njit
 
 #: Number of features per sample point (see the module docstring).
@@ -114,6 +115,7 @@ def _features(y, i, kind, h, th, F, D):
     return True
 
 
+@ahead
 @njit(cache=True)
 def rows_kernel(y, kind, h, pseg, pth, rptr, w, v, g, want):
     """Every row's value ``v`` (R,) and, if ``want``, its gradient ``g`` (R, 4) over its
@@ -142,6 +144,7 @@ def rows_kernel(y, kind, h, pseg, pth, rptr, w, v, g, want):
     return True
 
 
+@ahead
 @njit(cache=True)
 def slacks_kernel(v, lo, hi, c_lo, c_hi):
     """Slacks ``v - lo`` and ``hi - v`` (``inf`` where the bound is absent) in place;
@@ -205,6 +208,7 @@ def _log_barrier_terms(c_lo, c_hi, shift):
     return acc
 
 
+@ahead
 @njit(cache=True)
 def hessian_blocks(rseg, g, W, Hb):
     """``Hb[seg_r] += W_r g_r g_rᵀ`` over the rows (Gauss-Newton blocks, (N, 4, 4))."""
@@ -248,6 +252,7 @@ def hessian_blocks(rseg, g, W, Hb):
         acc[9] += w3 * g3
 
 
+@ahead
 @njit(cache=True)
 def jt_vector(rseg, g, rho, out):
     """``out[2 seg_r + a] += rho_r g_r[a]`` (``Jᵀ rho``; ``out`` (2 (N+1),))."""
@@ -269,6 +274,7 @@ def j_vector(rseg, g, dy, out):
                   + g[r, 3] * dy[base + 3])
 
 
+@ahead
 @njit(cache=True)
 def objective_kernel(y, kind, H_seg, want):
     """Duration estimate ``sum 2 h / (sd_i + sd_{i+1})`` (``3 h / sd`` on a rest
