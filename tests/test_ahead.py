@@ -42,10 +42,12 @@ def test_the_install_built_and_uses_them():
 def test_table_is_what_a_plan_calls(tmp_path):
     """Every listed kernel is called by a plan of the shipped planar and six-joint scenarios with
     exactly its listed types (tools/ahead_table.py rewrites the table when this fails)."""
-    pytest.importorskip("pinocchio")   # the UR5e's model (its kernels need no Pinocchio)
+    pytest.importorskip("pinocchio")   # the models of the six-joint arms (their kernels need neither)
+    pytest.importorskip("mujoco")
     listed = {_ahead.symbol(m, f) for m, f, _ in _ahead.KERNELS}
     seen: set[str] = set()
-    for name in ("builtin:dda", "builtin:two_link_line", "builtin:ur5e_line"):
+    for name in ("builtin:dda", "builtin:two_link_line", "builtin:ur5e_line", "builtin:pinocchio_serial3",
+                 "builtin:mujoco_two_link", "builtin:ur5e_arc"):
         with _ahead.traced() as calls:
             assert cli(["plan", name, "--out", str(tmp_path / "plan.csv")]) == 0
         called = {sym for sym, _ in calls}

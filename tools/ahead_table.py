@@ -2,11 +2,13 @@
 
     .venv/bin/python tools/ahead_table.py [SCENARIO ...]
 
-Runs ``preshape plan`` of each scenario (default ``builtin:dda`` and
-``builtin:two_link_line``) in this process with an empty numba cache and the compiled-ahead
+Runs ``preshape plan`` of each scenario (default: the shipped scenarios that plan without a
+robot program: ``builtin:dda``, ``two_link_line``, ``ur5e_line``, ``pinocchio_serial3``,
+``mujoco_two_link``, ``ur5e_arc``; the extras ``pinocchio`` and ``mujoco`` load their models, the
+kernels need neither) in this process with an empty numba cache and the compiled-ahead
 extension turned off, records which kernels numba compiles for calls from Python (not the
 ones it compiles for other kernels) and their full signatures, and prints the table to
-paste into ``src/preshape/_ahead.py``. Takes about 30 s (it compiles them).
+paste into ``src/preshape/_ahead.py``. Takes about 2 minutes (it compiles them).
 """
 
 from __future__ import annotations
@@ -100,4 +102,5 @@ def main(scenarios: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:] or ["builtin:dda", "builtin:two_link_line"]))
+    sys.exit(main(sys.argv[1:] or ["builtin:dda", "builtin:two_link_line", "builtin:ur5e_line",
+                          "builtin:pinocchio_serial3", "builtin:mujoco_two_link", "builtin:ur5e_arc"]))

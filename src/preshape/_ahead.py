@@ -43,6 +43,8 @@ KERNELS: tuple[tuple[str, str, str], ...] = (
      "Tuple((float64[:, ::1], float64[:, ::1], float64[:, ::1], boolean[::1]))(float64[::1], "
      "float64[::1], float64[::1], float64[::1], int64[::1], float64[::1], float64[:, :, ::1], "
      "float64[::1], float64[:, :, ::1], float64[::1], float64[::1], float64)"),
+    ("preshape.paths.joint", "_ppoly3_kernel",
+     "UniTuple(float64[:, ::1], 3)(float64[::1], float64[::1], float64[:, :, ::1], float64)"),
     ("preshape.paths.tool", "_hermite_kernel",
      "float64[:, ::1](float64[::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], "
      "float64[:, ::1], float64[::1])"),

@@ -32,9 +32,9 @@ from ._jit import when_numba
 #: :func:`compile_notice` announces when the kernels compiled at install are used
 #: (:mod:`preshape._ahead`): CPU time measured on a 2-core machine for the DDA scenario
 #: (``learn`` with 3 trials, ``demo`` the quick one, which is what ``warmup`` runs). A plan
-#: of a planar arm compiles nothing then; ``plan`` is the figure of the shipped UR5e line
-#: (rigid-body, tool-path and smooth-solver kernels).
-EXPECTED_COMPILE_S = {"plan": 50.0, "run": 30.0, "shape": 5.0, "learn": 35.0, "demo": 80.0,
+#: of any shipped scenario compiles nothing then; ``plan`` is for one whose kernels get other
+#: argument types (measured: the serial3 arm's joint cubic, before it was listed, 2 s).
+EXPECTED_COMPILE_S = {"plan": 5.0, "run": 30.0, "shape": 5.0, "learn": 35.0, "demo": 80.0,
                       "warmup": 110.0}
 #: The same without the compiled-ahead kernels (not built, stale, or ``PRESHAPE_AHEAD=0``):
 #: numba compiles the planar plan's kernels too (``plan``: the DDA's, benchmarks/bench_startup.py).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from .._ahead import ahead
 from .._jit import njit
 from numpy.typing import ArrayLike
 
@@ -88,6 +89,7 @@ class JointSpline(JointPath):
         return _ppoly3_kernel(u, self._x, self._c, self._k)
 
 
+@ahead
 @njit(cache=True)
 def _ppoly3_kernel(u, x, c, k):
     """``(q, q' k, q'' k²)`` of the cubic pieces ``c`` (4, n_intervals, n_joints) on the
