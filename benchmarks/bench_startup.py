@@ -8,6 +8,9 @@ as a user types it after ``pip install preshape``:
   ``ahead_status`` says whether the interpreter uses them): nothing should compile. The one
   line the CLI prints when it compiles (``preshape.warmup.compile_notice``) is checked and
   reported;
+* the six-joint arm's first plan (``cold_plan_ur5e_s``: ``builtin:ur5e_line``, a tool line
+  with rigid-body dynamics, IK and the smooth solver, its own empty cache; needs the
+  ``pinocchio`` extra for the model, else null);
 * the anchor, side by side: the same cold and warm plans with the compiled-ahead kernels
   turned off (``PRESHAPE_AHEAD=0``, another empty cache: numba compiles the kernels on first
   use, as before they were compiled at install), ``cold_plan_jit_s`` and ``warm_plan_jit_s``;
@@ -120,6 +123,15 @@ def main() -> int:
         env_pyc["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
         timed(plan, env_pyc)                             # writes the bytecode
         pyc_s, pyc_med, pyc_cpu = best_of(args.repeat, plan, env_pyc)
+        ur_cache = Path(tmp) / "numba-cache-ur5e"
+        ur_cache.mkdir()
+        has_pin = timed([py, "-c", "import importlib.util as u; print(u.find_spec('pinocchio') is not None)"],
+                        env)[2].stdout.strip() == "True"
+        ur_s = None
+        if has_pin:
+            ur_s, _, r_ur = timed([py, "-m", "preshape", "plan", "builtin:ur5e_line", "--out",
+                                   str(Path(tmp) / "ur5e.csv")], dict(env, NUMBA_CACHE_DIR=str(ur_cache)))
+            ur_notices = sum("compiling numerical kernels" in ln for ln in r_ur.stderr.splitlines())
         jit_cache = Path(tmp) / "numba-cache-jit"
         jit_cache.mkdir()
         env_jit = dict(env, NUMBA_CACHE_DIR=str(jit_cache), PRESHAPE_AHEAD="0")
@@ -149,6 +161,8 @@ def main() -> int:
         "cold_notice_lines": len(notices),
         "cold_notice": notices[0] if notices else None,
         "warm_notice_lines": sum("compiling numerical kernels" in ln for ln in again.stderr.splitlines()),
+        "cold_plan_ur5e_s": None if ur_s is None else round(ur_s, 3),
+        "cold_plan_ur5e_notice_lines": None if ur_s is None else ur_notices,
         "cold_plan_jit_s": round(jit_cold_s, 3),
         "cold_plan_jit_cpu_s": round(jit_cold_cpu, 3),
         "warm_plan_jit_s": round(jit_warm_s, 3),

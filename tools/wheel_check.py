@@ -12,8 +12,8 @@
    list``, ``help scenario``, then ``plan``, ``shape``, ``run`` and ``learn`` (budget 3) on
    ``builtin:dda``, and ``plan`` of a scenario printed by ``preshape list dda`` into the
    working folder; the wheel's compiled-ahead kernels must be used (``preshape._ahead``),
-   so the first ``plan`` compiles nothing, and the first command that compiles (``shape``)
-   must print its one-line notice;
+   so the first ``plan`` compiles nothing, and the first command that compiles (``run``:
+   the plant's kernels) must print its one-line notice;
 4. ``pip install`` the wheel's ``plot`` extra and ``preshape demo --quick``, checked by
    ``tools/check_demo.py``.
 
@@ -111,12 +111,12 @@ def wheel_check(tmp: Path, python: str) -> None:
     r = run([exe, "plan", "builtin:dda", "--out", "plan.csv"], cwd=work, env=env,
             label="preshape plan builtin:dda (warm)")
     check(NOTICE not in r.stderr, f"warm plan: a compile notice:\n{r.stderr}")
-    r = run([exe, "shape", "plan.csv", "--controller", "dda_paper", "--scenario", "builtin:dda",
-             "--out", "ref.csv"], cwd=work, env=env, label="preshape shape (empty kernel cache)")
+    run([exe, "shape", "plan.csv", "--controller", "dda_paper", "--scenario", "builtin:dda",
+         "--out", "ref.csv"], cwd=work, env=env, label="preshape shape")
+    r = run([exe, "run", "builtin:dda", "--reference", "ref.csv", "--out", "run.csv"], cwd=work, env=env,
+            label="preshape run builtin:dda (compiles the plant's kernels)")
     notices = [ln for ln in r.stderr.splitlines() if NOTICE in ln]
-    check(len(notices) == 1, f"cold shape: expected one notice line on stderr, got:\n{r.stderr}")
-    run([exe, "run", "builtin:dda", "--reference", "ref.csv", "--out", "run.csv"], cwd=work, env=env,
-        label="preshape run builtin:dda")
+    check(len(notices) == 1, f"cold run: expected one notice line on stderr, got:\n{r.stderr}")
     run([exe, "learn", "builtin:dda", "--out", "params.json", "--budget", "3", "--quiet"], cwd=work,
         env=env, label="preshape learn builtin:dda --budget 3")
     for f in ("plan.csv", "ref.csv", "run.csv", "run.metrics.json", "params.json"):
