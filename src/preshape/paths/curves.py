@@ -17,6 +17,7 @@ The arc length of a parametric curve and its inverse (used by :class:`Spline` an
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
@@ -116,13 +117,16 @@ def as_path_parameters(s: ArrayLike, length: float) -> np.ndarray:
     s = np.atleast_1d(np.asarray(s, dtype=float))
     if s.ndim != 1:
         raise InputError(f"s: expected shape (n_samples,), got {s.shape}")
-    if not np.isfinite(s).all():
+    if not s.size:
+        return s.copy()
+    lo, hi = float(s.min()), float(s.max())   # a NaN or inf makes one of them non-finite
+    if not (math.isfinite(lo) and math.isfinite(hi)):
         raise InputError(f"s: value {s[~np.isfinite(s)][0]} is not finite")
     tol = _S_TOL * max(length, 1.0)
-    if s.size and (s.min() < -tol or s.max() > length + tol):
+    if lo < -tol or hi > length + tol:
         bad = s[(s < -tol) | (s > length + tol)][0]
         raise InputError(f"s: value {bad:.9g} is outside the path [0, {length:.9g}]")
-    return np.clip(s, 0.0, length)
+    return np.minimum(np.maximum(s, 0.0), length)   # np.clip, without its overhead
 
 
 class ArcLengthTable:

@@ -676,48 +676,55 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
                    theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Where the largest speed ratio of segments ``idx`` peaks, to about 1e-9: from the
     estimate ``theta`` (fractions of the segments), :data:`_PEAK_ROUNDS` vertices of the
-    parabola through the path's own speed rows at ``theta`` and ``theta ± d`` (``d`` from
-    1/16 of the segment, halved each round). Returns the best point found per segment and
-    its speed rows, shapes (n,) and (n, k)."""
+    parabola through the path's own speed rows at a centre and the centre ``± d`` (``d``
+    from 1/16 of the segment, halved each round; the first centre is ``theta``, the next
+    the last vertex), the three points of a round in one evaluation of the path, the last
+    vertex in one more. Returns the best point found per segment and its speed rows,
+    shapes (n,) and (n, k)."""
     H, s0, vmax = fine.H[idx], fine.s[idx], fine.p.vmax
+    n = idx.size
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(np.isfinite(vmax) & (vmax > 0), 1.0 / vmax, 0.0)
+    x0, u0 = sol.x[idx][:, None], sol.u0[idx][:, None]
+    kap = ((sol.u1[idx] - sol.u0[idx]) / H)[:, None]
 
-    def ratios(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        w = task.cset.speeds(s0 + th * H)
-        return w, with_speed(th, w)
+    def evaluate(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Speed rows (n, c, k) and ratios at fractions ``th`` (n, c), one path evaluation."""
+        w = task.cset.speeds((s0[:, None] + th * H[:, None]).ravel()).reshape(n, th.shape[1], -1)
+        d = th * H[:, None]
+        x = x0 + 2.0 * u0 * d + kap * d * d
+        return w, w * np.sqrt(np.maximum(x, 0.0))[:, :, None] * inv
 
-    def with_speed(th: np.ndarray, w: np.ndarray) -> np.ndarray:
-        d = th * H
-        x = sol.x[idx] + 2.0 * sol.u0[idx] * d + (sol.u1[idx] - sol.u0[idx]) / H * d * d
-        return w * np.sqrt(np.maximum(x, 0.0))[:, None] * inv[None, :]
-
+    pick = np.arange(n)
     best_th = theta.copy()
-    best_w, r = ratios(theta)
-    best_r = r.max(axis=1)
-    row = np.argmax(r, axis=1)
-    pick = np.arange(idx.size)
+    best_w = np.zeros((n, vmax.size))
+    best_r = np.full(n, -np.inf)
+    row = None
+    centre = theta
     d = 1.0 / 16.0
-    for _ in range(_PEAK_ROUNDS):
-        lo_t, hi_t = np.clip(best_th - d, 0.0, 1.0), np.clip(best_th + d, 0.0, 1.0)
-        # both brackets in one evaluation of the path (its rows are pointwise)
-        w2 = task.cset.speeds(np.concatenate([s0 + lo_t * H, s0 + hi_t * H]))
-        w_lo, w_hi = w2[:idx.size], w2[idx.size:]
-        r_lo, r_hi = with_speed(lo_t, w_lo), with_speed(hi_t, w_hi)
-        f0, f2 = r_lo[pick, row], r_hi[pick, row]
-        f1 = best_r
-        a_, b_ = lo_t - best_th, hi_t - best_th          # parabola through (a, f0), (0, f1), (b, f2)
+    for k in range(_PEAK_ROUNDS + 1):
+        last = k == _PEAK_ROUNDS
+        th = (centre[:, None] if last else
+              np.stack([centre, np.clip(centre - d, 0.0, 1.0), np.clip(centre + d, 0.0, 1.0)],
+                       axis=1))
+        w, r = evaluate(th)
+        rm = r.max(axis=2)                              # (n, c)
+        for c in range(th.shape[1]):                    # the first best point is kept on ties
+            better = rm[:, c] > best_r
+            best_th = np.where(better, th[:, c], best_th)
+            best_w = np.where(better[:, None], w[:, c], best_w)
+            best_r = np.where(better, rm[:, c], best_r)
+        if last:
+            break
+        if row is None:
+            row = np.argmax(r[:, 0], axis=1)            # the row that peaks at theta
+        f0, f1, f2 = r[pick, 1, row], r[pick, 0, row], r[pick, 2, row]
+        a_, b_ = th[:, 1] - centre, th[:, 2] - centre   # parabola through (a, f0), (0, f1), (b, f2)
         with np.errstate(divide="ignore", invalid="ignore"):
             num = b_ * b_ * (f0 - f1) - a_ * a_ * (f2 - f1)
             den = 2.0 * (b_ * (f0 - f1) - a_ * (f2 - f1))
             off = np.where((den != 0) & np.isfinite(num / den), num / den, 0.0)
-        new_t = np.clip(best_th + np.clip(off, a_, b_), 0.0, 1.0)
-        w_new, r_new = ratios(new_t)
-        for th_c, w_c, r_c in ((lo_t, w_lo, r_lo), (hi_t, w_hi, r_hi), (new_t, w_new, r_new)):
-            better = r_c.max(axis=1) > best_r
-            best_th = np.where(better, th_c, best_th)
-            best_w = np.where(better[:, None], w_c, best_w)
-            best_r = np.where(better, r_c.max(axis=1), best_r)
+        centre = np.clip(centre + np.clip(off, a_, b_), 0.0, 1.0)
         d *= 0.5
     return best_th, best_w
 

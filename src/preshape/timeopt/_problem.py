@@ -10,6 +10,7 @@ on ``x`` from the first-order (speed) rows. The solver's kernels
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -183,7 +184,15 @@ class ConstraintSet:
                              "SecondOrderConstraint) bounds the path acceleration")
         npts, n = samples.n_points, self.robot.n_joints
         def cat(key: str) -> np.ndarray:
+            if len(rows) == 1:      # one constraint: its own array (copied if not contiguous)
+                return np.ascontiguousarray(getattr(rows[0], key), dtype=float)
             return np.ascontiguousarray(np.concatenate([getattr(r, key) for r in rows], axis=1),
+                                        dtype=float)
+
+        def cat_dw() -> np.ndarray:
+            parts = [np.broadcast_to(np.nan if sp.dw is None else sp.dw, np.shape(sp.w))
+                     for sp in speeds]
+            return np.ascontiguousarray(parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1),
                                         dtype=float)
 
         prob = Problem(
@@ -193,21 +202,21 @@ class ConstraintSet:
             dq=np.ascontiguousarray(samples.dq),
             w=(np.ascontiguousarray(np.concatenate([sp.w for sp in speeds], axis=1), dtype=float)
                if speeds else np.zeros((npts, 0))),
-            dw=(np.ascontiguousarray(np.concatenate([np.broadcast_to(np.nan if sp.dw is None else sp.dw,
-                                                                     np.shape(sp.w))
-                                                     for sp in speeds], axis=1), dtype=float)
-                if speeds else np.zeros((npts, 0))),
+            dw=cat_dw() if speeds else np.zeros((npts, 0)),
             vmax=(np.concatenate([sp.vmax for sp in speeds]).astype(float) if speeds else np.zeros(0)),
             names=[nm for r in rows for nm in r.names],
             speed_names=[nm for sp in speeds for nm in sp.names],
             static=[st for r in rows for st in r.static],
             units=[u for r in rows for u in r.unit], speed_units=[u for sp in speeds for u in sp.unit],
             rest0=self.rest0)
-        for name, arr in (("a", prob.a), ("b", prob.b), ("c", prob.c), ("v", prob.v)):
-            if not np.isfinite(arr).all():
-                i, r = np.argwhere(~np.isfinite(arr))[0]
-                raise InputError(f"path: coefficient {name} of {prob.names[r]} is not finite at "
-                                 f"{where(self.path, s[i])}")
+        # one reduction when all are finite (a NaN or inf makes the sum non-finite)
+        if not (math.isfinite(float(np.sum(prob.a))) and math.isfinite(float(np.sum(prob.b)))
+                and math.isfinite(float(np.sum(prob.c))) and math.isfinite(float(np.sum(prob.v)))):
+            for name, arr in (("a", prob.a), ("b", prob.b), ("c", prob.c), ("v", prob.v)):
+                if not np.isfinite(arr).all():
+                    i, r = np.argwhere(~np.isfinite(arr))[0]
+                    raise InputError(f"path: coefficient {name} of {prob.names[r]} is not finite at "
+                                     f"{where(self.path, s[i])}")
         if prob.joint.size and prob.joint.max() >= n:
             raise InputError(f"constraint rows name joint {int(prob.joint.max()) + 1} of a "
                              f"{n}-joint robot")
@@ -225,13 +234,15 @@ class ConstraintSet:
         samples = PathSamples(self.robot, self.path, s)
         outs = [con.rows(samples, self.friction) for con in self.constraints if con.first_order]
         ws = [out.w for out in outs if isinstance(out, SpeedRows)]
+        if len(ws) == 1:
+            return np.asarray(ws[0], dtype=float)
         return np.concatenate(ws, axis=1) if ws else np.zeros((samples.n_points, 0))
 
     def scales(self, prob: Problem) -> np.ndarray:
         """Per-row scale: the larger finite bound magnitude along the path (else 1)."""
         lim = np.where(np.isfinite(prob.hi), np.abs(prob.hi), 0.0)
         lim = np.maximum(lim, np.where(np.isfinite(prob.lo), np.abs(prob.lo), 0.0))
-        top = row_max(lim.T.copy()) if lim.shape[0] else np.zeros(lim.shape[1])
+        top = np.max(lim, axis=0) if lim.shape[0] else np.zeros(lim.shape[1])   # NaN propagates
         return np.where(top > 0, top, 1.0)
 
 
