@@ -576,7 +576,7 @@ def _chord_caps(fine: _Fine) -> np.ndarray:
         return f
     xs = np.where(np.concatenate([ok, [False]]) | np.concatenate([[False], ok]), x, 0.0)
     u = np.diff(xs) / (2 * fine.H)
-    ratio, _, _ = speed_ratios(fine.mid, p, xs, u, u, fine.H)
+    ratio, _, _ = speed_ratios(fine.mid, p, xs, u, u, fine.H, with_err=False)
     r = np.where(ok, ratio.max(axis=1), 1.0)
     seg = np.where(r > 1.0, (1.0 - 1e-9) / r**2, 1.0)
     f[:-1] = np.minimum(f[:-1], seg)
@@ -659,7 +659,7 @@ def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution,
         # the ratios and peaks of those segments move with the path's own values (the
         # others are unchanged: each segment is computed alone)
         r_new, t_new, _ = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact,
-                                       segments=new)
+                                       segments=new, with_err=False)
         ratio[new] = r_new[new]
         theta[new] = t_new[new]
     if not near.any():

@@ -191,7 +191,7 @@ PEAK_NEAR = 1e-2
 
 def speed_ratios(mid: Problem, grid: Problem, x: np.ndarray, u0: np.ndarray,
                  u1: np.ndarray, H: np.ndarray, exact: ExactSpeeds | None = None,
-                 segments: np.ndarray | None = None
+                 segments: np.ndarray | None = None, with_err: bool = True
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Largest ``w sd / vmax`` inside every segment, shape (N, k), where it peaks, and
     how far the interpolation of ``w`` may be off.
@@ -205,7 +205,8 @@ def speed_ratios(mid: Problem, grid: Problem, x: np.ndarray, u0: np.ndarray,
     (N,), the fraction of the segment where its largest ratio peaks; ``err`` (N,), the
     largest distance (in ratio) between the quintic and the quartic without the middle
     slope, an estimate of the interpolation error that errs high (``inf`` where ``dw`` is
-    unknown, 0 where ``exact`` has the values).
+    unknown, 0 where ``exact`` has the values; zeros without ``with_err``, for callers
+    that do not use it: the quartic is a third of the work).
     """
     k = grid.w.shape[1]
     if exact is None:
@@ -213,7 +214,7 @@ def speed_ratios(mid: Problem, grid: Problem, x: np.ndarray, u0: np.ndarray,
     seg = np.arange(H.size) if segments is None else np.asarray(segments, dtype=np.int64)
     return _speed_kernel(_THETA_ALL, _B5, _B4, _C5, x, u0, u1, H, grid.w, mid.w, grid.dw,
                          mid.dw, mid.vmax, exact.have, exact.w, exact.peak, exact.theta,
-                         exact.w_peak, seg)
+                         exact.w_peak, seg, bool(with_err))
 
 
 def peak_ratios(ratio: np.ndarray, x: np.ndarray, u0: np.ndarray, u1: np.ndarray,
@@ -249,9 +250,9 @@ def _ratio_at(tt, c, slopes, f, x0, u0, kap, H, vmax):
 
 @njit(cache=True)
 def _speed_kernel(th, B5, B4, C5, x, u0, u1, H, gw, wm, gdw, mdw, vmax, have, wex, peak,
-                  theta_p, wpk, seg):
+                  theta_p, wpk, seg, with_err):
     """:func:`speed_ratios`, compiled, on the segments ``seg`` (the outputs elsewhere:
-    ratio 0, peak at 0.5, error 0)."""
+    ratio 0, peak at 0.5, error 0; the error 0 everywhere without ``with_err``)."""
     N = H.size
     k = gw.shape[1]
     T = th.size
@@ -267,6 +268,10 @@ def _speed_kernel(th, B5, B4, C5, x, u0, u1, H, gw, wm, gdw, mdw, vmax, have, we
     f = np.empty(6)
     cf = np.zeros(6)
     h = th[2] - th[1]
+    iv = np.zeros(k)         # 1 / vmax: a product per sample instead of a division
+    for r in range(k):
+        if vmax[r] > 0.0 and np.isfinite(vmax[r]):
+            iv[r] = 1.0 / vmax[r]
     for i in seg:
         kap = (u1[i] - u0[i]) / H[i]
         for t in range(T):          # sd at the samples (the same for every row)
@@ -286,28 +291,37 @@ def _speed_kernel(th, B5, B4, C5, x, u0, u1, H, gw, wm, gdw, mdw, vmax, have, we
                 f[4] = H[i] * mdw[i, r]
                 f[5] = H[i] * gdw[i + 1, r]
                 # the quintic and the quartic at every sample (lanes over the samples)
-                for t in range(T):
-                    w5[t] = 0.0
-                    w4[t] = 0.0
-                for c in range(6):
-                    fc = f[c]
+                if with_err:
                     for t in range(T):
-                        w5[t] += B5T[c, t] * fc
-                        w4[t] += B4T[c, t] * fc
+                        w5[t] = 0.0
+                        w4[t] = 0.0
+                    for c in range(6):
+                        fc = f[c]
+                        for t in range(T):
+                            w5[t] += B5T[c, t] * fc
+                            w4[t] += B4T[c, t] * fc
+                else:
+                    for t in range(T):
+                        w5[t] = 0.0
+                    for c in range(6):
+                        fc = f[c]
+                        for t in range(T):
+                            w5[t] += B5T[c, t] * fc
             for t in range(T):
-                rx = sq[t] / vmax[r]
+                rx = sq[t] * iv[r]
                 if have[i] and 0 < t < T - 1:
                     w = wex[i, t - 1, r]
                 elif slopes:
                     w = w5[t]
-                    e = abs(w - w4[t]) * rx
-                    if e > err[i]:
-                        err[i] = e
+                    if with_err:
+                        e = abs(w - w4[t]) * rx
+                        if e > err[i]:
+                            err[i] = e
                 else:
                     tt = th[t]
                     w = (f[0] * (1 - tt) * (1 - 2 * tt) + 4 * f[1] * tt * (1 - tt)
                          + f[2] * tt * (2 * tt - 1))
-                    if 0 < t < T - 1:
+                    if with_err and 0 < t < T - 1:
                         err[i] = np.inf
                 vals[t] = w * rx
             kb = 0
