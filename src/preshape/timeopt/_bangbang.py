@@ -374,7 +374,7 @@ def _first_margin(task: _Task, fine: _Fine) -> np.ndarray:
     ucp = np.concatenate([uc[:1], uc, uc[-1:]])
     jump = np.abs(np.diff(ucp)) * (uc.size / N)
     spread = np.maximum(jump[:-1], jump[1:])
-    j = np.clip(np.searchsorted(sc, 0.5 * (s[:-1] + s[1:])) - 1, 0, uc.size - 1)
+    j = np.minimum(np.maximum(np.searchsorted(sc, 0.5 * (s[:-1] + s[1:])) - 1, 0), uc.size - 1)
     spread = np.where(fine.cst, 0.0, spread[j])
     u_mid = np.diff(x_est) / (2 * H)
     est = stretch_margins(x_est, u_mid - 0.5 * spread, u_mid + 0.5 * spread, p.vcap, H,
@@ -705,15 +705,15 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
     for k in range(_PEAK_ROUNDS + 1):
         last = k == _PEAK_ROUNDS
         th = (centre[:, None] if last else
-              np.stack([centre, np.clip(centre - d, 0.0, 1.0), np.clip(centre + d, 0.0, 1.0)],
+              np.stack([centre, np.maximum(centre - d, 0.0), np.minimum(centre + d, 1.0)],
                        axis=1))
         w, r = evaluate(th)
         rm = r.max(axis=2)                              # (n, c)
-        for c in range(th.shape[1]):                    # the first best point is kept on ties
-            better = rm[:, c] > best_r
-            best_th = np.where(better, th[:, c], best_th)
-            best_w = np.where(better[:, None], w[:, c], best_w)
-            best_r = np.where(better, rm[:, c], best_r)
+        c = np.argmax(np.where(np.isnan(rm), -np.inf, rm), axis=1)   # the first one on ties
+        better = rm[pick, c] > best_r
+        best_th = np.where(better, th[pick, c], best_th)
+        best_w = np.where(better[:, None], w[pick, c], best_w)
+        best_r = np.where(better, rm[pick, c], best_r)
         if last:
             break
         if row is None:
@@ -724,7 +724,7 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
             num = b_ * b_ * (f0 - f1) - a_ * a_ * (f2 - f1)
             den = 2.0 * (b_ * (f0 - f1) - a_ * (f2 - f1))
             off = np.where((den != 0) & np.isfinite(num / den), num / den, 0.0)
-        centre = np.clip(centre + np.clip(off, a_, b_), 0.0, 1.0)
+        centre = np.minimum(np.maximum(centre + np.minimum(np.maximum(off, a_), b_), 0.0), 1.0)
         d *= 0.5
     return best_th, best_w
 

@@ -68,7 +68,7 @@ def _on_knots(s: np.ndarray, knots: np.ndarray) -> np.ndarray:
     if knots.size == 0:
         return s
     s = s.copy()
-    i = np.clip(np.searchsorted(s, knots), 1, s.size - 1)
+    i = np.minimum(np.maximum(np.searchsorted(s, knots), 1), s.size - 1)
     near = np.where(knots - s[i - 1] < s[i] - knots, i - 1, i)
     taken: set[int] = set()
     added = []

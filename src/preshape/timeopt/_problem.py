@@ -89,22 +89,45 @@ class Problem:
     speed_units: list[str]
     rest0: bool
     stop: np.ndarray | None = None     # (n_points, n_joints): q'_j is zero there (a sign change)
-    U0: np.ndarray = field(init=False)
-    L0: np.ndarray = field(init=False)
-    vcap: np.ndarray = field(init=False)
-    azero: np.ndarray = field(init=False)
     touch: np.ndarray | None = None
+    _bounds: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.stop is None:
             self.stop = np.zeros(self.dq.shape, dtype=np.bool_)
-        self.update()
 
     def update(self) -> None:
         """Recompute the bounds ``U0``, ``L0`` and the speed cap (after ``stop`` changed)."""
-        self.U0, self.L0, self.vcap, self.azero = limits_kernel(
-            self.a, self.c, self.dq, self.stop, self.coulomb, self.joint, self.lo, self.hi,
-            self.w, self.vmax, self.rest0, False)
+        self._bounds = None
+
+    def _limits(self) -> tuple:
+        # computed on first use: a problem that is only cut into parts (the grid points
+        # and the middles, evaluated together) or joined never needs its own
+        if self._bounds is None:
+            self._bounds = limits_kernel(self.a, self.c, self.dq, self.stop, self.coulomb,
+                                         self.joint, self.lo, self.hi, self.w, self.vmax,
+                                         self.rest0, False)
+        return self._bounds
+
+    @property
+    def U0(self) -> np.ndarray:
+        """Upper bounds on ``a u + b x + v sqrt(x)`` per point and row, shape (n_points, m)."""
+        return self._limits()[0]
+
+    @property
+    def L0(self) -> np.ndarray:
+        """Lower bounds, shape (n_points, m)."""
+        return self._limits()[1]
+
+    @property
+    def vcap(self) -> np.ndarray:
+        """The speed rows' cap on ``x = sd²`` per point, shape (n_points,)."""
+        return self._limits()[2]
+
+    @property
+    def azero(self) -> np.ndarray:
+        """Per-row zero-inertia thresholds, shape (m,)."""
+        return self._limits()[3]
 
     def subset(self, idx: np.ndarray | slice) -> Problem:
         """The problem on the points ``idx`` (no new evaluation; a slice gives views)."""
