@@ -85,6 +85,11 @@ class Orientation(ABC):
             ``d omega / ds``, rad/m².
         """
 
+    def _derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`derivatives` at path parameters already checked (1-D, finite): the
+        route of :class:`~preshape.paths.tool.ToolPath`, which checks them once."""
+        return self.derivatives(s)
+
     def rotations(self, s: ArrayLike) -> np.ndarray:
         """Rotations ``R(s)``, shape ``(n_samples, 3, 3)``.
 
@@ -116,7 +121,9 @@ class FixedOrientation(Orientation):
         s : array_like, shape (n_samples,)
             Path parameters, m.
         """
-        s = _as_s(s)
+        return self._derivatives(_as_s(s))
+
+    def _derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         z = np.zeros((s.size, 3))
         return np.broadcast_to(self.rotation, (s.size, 3, 3)).copy(), z, z.copy()
 

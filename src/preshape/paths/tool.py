@@ -105,6 +105,7 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from ..exceptions import InputError, PathError
+from ..robots._rigid_body_kernels import frame_ik_kernel
 from ..robots.base import Robot, as_samples
 from ..rotations import quaternion_from_matrix, rotvec_from_matrix
 from ._linalg import solve as batched_solve
@@ -201,7 +202,7 @@ class _Targets:
     def __init__(self, path: ToolPath, s: np.ndarray):
         self.s = s
         self.p, dp, ddp = path.curve._derivatives(s)
-        self.R, om, al = path.orientation.derivatives(s)
+        self.R, om, al = path.orientation._derivatives(s)
         self.v = np.concatenate([dp, om], axis=1)
         self.dv = np.concatenate([ddp, al], axis=1)
 
@@ -324,6 +325,7 @@ class ToolPath(JointPath):
             raise InputError(f"length_scale: must be a positive length in m, got {length_scale}")
         self._posture_arg = None if posture is None else as_samples("posture", posture, n)[0]
         self._tree_kinematics = None if self.redundant else _tree_kinematics(robot)
+        self._ik_args: tuple | None = None   # frame_ik_kernel's tree arguments, on first use
         self._build(length_scale)
 
     # ----------------------------------------------------------------- public
@@ -390,10 +392,15 @@ class ToolPath(JointPath):
         vectorized route: other robots, or an exactly singular Jacobian)."""
         if self._tree_kinematics is None or q0.shape[0] == 0:
             return None
-        dyn, frame = self._tree_kinematics
-        q, dq, ddq, res, singular = dyn.frame_inverse_kinematics(
-            q0, tg.p, tg.R, tg.v, tg.dv, frame, min_steps=1,
-            max_iter=MAX_NEWTON, tol=IK_TOL, max_step=_MAX_STEP)
+        if self._ik_args is None:
+            dyn, frame = self._tree_kinematics
+            self._ik_args = dyn.frame_ik_args(frame)
+        # the kernel itself (the arrays are this path's own, of the right shapes): the
+        # checks of frame_inverse_kinematics cost more than the kernel on a few samples
+        c = np.ascontiguousarray
+        q, dq, ddq, res, singular = frame_ik_kernel(
+            *self._ik_args, c(q0, dtype=float), c(tg.p, dtype=float), c(tg.R, dtype=float),
+            c(tg.v, dtype=float), c(tg.dv, dtype=float), 1, MAX_NEWTON, IK_TOL, _MAX_STEP)
         return None if singular >= 0 else (q, dq, ddq, res)
 
     def tool_points(self, s: ArrayLike) -> np.ndarray:

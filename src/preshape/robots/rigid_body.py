@@ -634,16 +634,35 @@ class RigidBodyDynamics:
             if arr.shape != shape:
                 raise InputError(f"{name}: expected shape {shape}, got {arr.shape}")
             arrays.append(arr)
+        pt, Rt, vt, dvt = arrays
+        q, dq, ddq, res, singular = frame_ik_kernel(
+            *self.frame_ik_args(frame), q0, pt, Rt, vt, dvt, int(min_steps), int(max_iter),
+            float(tol), float(max_step))
+        return q, dq, ddq, res, int(singular)
+
+    def frame_ik_args(self, frame: str | int) -> tuple:
+        """The tree's leading arguments of the compiled :func:`frame_ik_kernel` for a frame
+        (for callers that evaluate many small batches with arrays they built themselves,
+        e.g. :class:`~preshape.paths.tool.ToolPath`, and skip the checks of
+        :meth:`frame_inverse_kinematics`).
+
+        Parameters
+        ----------
+        frame : str or int
+            A frame of :attr:`RigidBodyTree.frame_names` (name or index).
+
+        Returns
+        -------
+        tuple
+            ``(parent, kind, axis, rotation, translation, joint, frame_rotation,
+            frame_translation)``.
+        """
         t = self.tree
         f = t.frame_index(frame)
         fj, fr, ft = (cast(np.ndarray, a) for a in (t.frame_joint, t.frame_rotation,
                                                     t.frame_translation))
-        pt, Rt, vt, dvt = arrays
-        q, dq, ddq, res, singular = frame_ik_kernel(
-            t.parent, t.kind, t.axis, t.placement_rotation, t.placement_translation, int(fj[f]),
-            fr[f], ft[f], q0, pt, Rt, vt, dvt, int(min_steps), int(max_iter), float(tol),
-            float(max_step))
-        return q, dq, ddq, res, int(singular)
+        return (t.parent, t.kind, t.axis, t.placement_rotation, t.placement_translation,
+                int(fj[f]), fr[f], ft[f])
 
     def _frame(self, q, qd, frame, want_jacobian, want_acceleration):
         t = self.tree
