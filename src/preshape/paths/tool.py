@@ -325,7 +325,9 @@ class ToolPath(JointPath):
             raise InputError(f"length_scale: must be a positive length in m, got {length_scale}")
         self._posture_arg = None if posture is None else as_samples("posture", posture, n)[0]
         self._tree_kinematics = None if self.redundant else _tree_kinematics(robot)
-        self._ik_args: tuple | None = None   # frame_ik_kernel's tree arguments, on first use
+        # frame_ik_kernel's tree arguments (RigidBodyDynamics.frame_ik_args), on first use
+        self._ik_args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int,
+                             np.ndarray, np.ndarray] | None = None
         self._build(length_scale)
 
     # ----------------------------------------------------------------- public
@@ -392,15 +394,18 @@ class ToolPath(JointPath):
         vectorized route: other robots, or an exactly singular Jacobian)."""
         if self._tree_kinematics is None or q0.shape[0] == 0:
             return None
-        if self._ik_args is None:
+        args = self._ik_args
+        if args is None:
             dyn, frame = self._tree_kinematics
-            self._ik_args = dyn.frame_ik_args(frame)
+            args = self._ik_args = dyn.frame_ik_args(frame)
         # the kernel itself (the arrays are this path's own, of the right shapes): the
         # checks of frame_inverse_kinematics cost more than the kernel on a few samples
         c = np.ascontiguousarray
+        parent, kind, axis, rot, trans, joint, frame_rot, frame_trans = args
         q, dq, ddq, res, singular = frame_ik_kernel(
-            *self._ik_args, c(q0, dtype=float), c(tg.p, dtype=float), c(tg.R, dtype=float),
-            c(tg.v, dtype=float), c(tg.dv, dtype=float), 1, MAX_NEWTON, IK_TOL, _MAX_STEP)
+            parent, kind, axis, rot, trans, joint, frame_rot, frame_trans, c(q0, dtype=float),
+            c(tg.p, dtype=float), c(tg.R, dtype=float), c(tg.v, dtype=float),
+            c(tg.dv, dtype=float), 1, MAX_NEWTON, IK_TOL, _MAX_STEP)
         return None if singular >= 0 else (q, dq, ddq, res)
 
     def tool_points(self, s: ArrayLike) -> np.ndarray:

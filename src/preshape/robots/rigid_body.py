@@ -640,7 +640,9 @@ class RigidBodyDynamics:
             float(tol), float(max_step))
         return q, dq, ddq, res, int(singular)
 
-    def frame_ik_args(self, frame: str | int) -> tuple:
+    def frame_ik_args(self, frame: str | int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                      np.ndarray, np.ndarray, int, np.ndarray,
+                                                      np.ndarray]:
         """The tree's leading arguments of the compiled :func:`frame_ik_kernel` for a frame
         (for callers that evaluate many small batches with arrays they built themselves,
         e.g. :class:`~preshape.paths.tool.ToolPath`, and skip the checks of

@@ -70,6 +70,7 @@ _VERIFY_ABS = 1e-7  # added to it, relative to the row's scale
 _SPEED_EXACT = 1e-2  # a segment's speeds within this of a limit are checked on the path itself
 _SPEED_TRUST = 1e-10  # ... unless their interpolation is off by at most this (relative)
 _PEAK_ROUNDS = 2  # parabola steps that locate a speed peak inside such a segment
+_PEAK_D0 = 1.0 / 16.0  # half-width of their first bracket, relative to the segment
 
 
 def solve_bang_bang(robot: Robot, path: JointPath, *, n_grid: int = 1000,
@@ -649,11 +650,20 @@ def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution,
     ratio, theta, err = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact)
     near = (row_max(ratio) > 1.0 - _SPEED_EXACT) & ~fine.brk & (err > _SPEED_TRUST)
     new = np.flatnonzero(near & ~exact.have)
+    pre = None
     if new.size:
+        # the samples, and in the same evaluation of the path the first bracket of the peak
+        # search around the interpolated peak (used when the samples confirm that peak)
         th = np.asarray(SPEED_THETAS)
-        si = (fine.s[new][:, None] + th[None, :] * fine.H[new][:, None]).ravel()
-        exact.w[new] = task.cset.speeds(si).reshape(new.size, th.size, -1)
+        t_est = theta[new]
+        br = np.stack([t_est, np.maximum(t_est - _PEAK_D0, 0.0), np.minimum(t_est + _PEAK_D0, 1.0)],
+                      axis=1)
+        at = np.concatenate([np.broadcast_to(th, (new.size, th.size)), br], axis=1)
+        si = (fine.s[new][:, None] + at * fine.H[new][:, None]).ravel()
+        w_all = task.cset.speeds(si).reshape(new.size, at.shape[1], -1)
+        exact.w[new] = w_all[:, :th.size]
         exact.have[new] = True
+        pre = (new, br, w_all[:, th.size:])
     near |= exact.have & (row_max(ratio) > 1.0 - _SPEED_EXACT)
     if new.size:
         # the ratios and peaks of those segments move with the path's own values (the
@@ -665,7 +675,7 @@ def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution,
     if not near.any():
         return ratio
     idx = np.flatnonzero(near)
-    th, w = _refined_peaks(task, fine, sol, idx, theta[idx])
+    th, w = _refined_peaks(task, fine, sol, idx, theta[idx], pre)
     exact.w_peak[idx] = w
     exact.theta[idx] = th
     exact.peak[idx] = True
@@ -673,14 +683,17 @@ def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution,
 
 
 def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
-                   theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   theta: np.ndarray, pre: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Where the largest speed ratio of segments ``idx`` peaks, to about 1e-9: from the
     estimate ``theta`` (fractions of the segments), :data:`_PEAK_ROUNDS` vertices of the
     parabola through the path's own speed rows at a centre and the centre ``± d`` (``d``
-    from 1/16 of the segment, halved each round; the first centre is ``theta``, the next
-    the last vertex), the three points of a round in one evaluation of the path, the last
-    vertex in one more. Returns the best point found per segment and its speed rows,
-    shapes (n,) and (n, k)."""
+    from :data:`_PEAK_D0` of the segment, halved each round; the first centre is
+    ``theta``, the next the last vertex), the three points of a round in one evaluation
+    of the path, the last vertex in one more. ``pre = (segments, brackets, w)``: first
+    brackets (n, 3) already evaluated (speed rows (n, 3, k)), around an earlier estimate
+    of the peak; a segment of ``idx`` among them starts from its bracket when that
+    estimate is within ``d / 4`` of ``theta``. Returns the best point found per segment
+    and its speed rows, shapes (n,) and (n, k)."""
     H, s0, vmax = fine.H[idx], fine.s[idx], fine.p.vmax
     n = idx.size
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -688,26 +701,44 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
     x0, u0 = sol.x[idx][:, None], sol.u0[idx][:, None]
     kap = ((sol.u1[idx] - sol.u0[idx]) / H)[:, None]
 
-    def evaluate(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Speed rows (n, c, k) and ratios at fractions ``th`` (n, c), one path evaluation."""
-        w = task.cset.speeds((s0[:, None] + th * H[:, None]).ravel()).reshape(n, th.shape[1], -1)
+    def speeds(th: np.ndarray, which: np.ndarray) -> np.ndarray:
+        """The path's speed rows (m, c, k) at fractions ``th`` (m, c) of segments ``which``."""
+        return task.cset.speeds((s0[which][:, None] + th * H[which][:, None]).ravel()
+                                ).reshape(th.shape[0], th.shape[1], -1)
+
+    def ratios(th: np.ndarray, w: np.ndarray) -> np.ndarray:
         d = th * H[:, None]
         x = x0 + 2.0 * u0 * d + kap * d * d
-        return w, w * np.sqrt(np.maximum(x, 0.0))[:, :, None] * inv
+        return w * np.sqrt(np.maximum(x, 0.0))[:, :, None] * inv
 
     pick = np.arange(n)
     best_th = theta.copy()
     best_w = np.zeros((n, vmax.size))
     best_r = np.full(n, -np.inf)
     row = None
-    centre = theta
-    d = 1.0 / 16.0
+    centre = theta.copy()
+    d = _PEAK_D0
     for k in range(_PEAK_ROUNDS + 1):
         last = k == _PEAK_ROUNDS
         th = (centre[:, None] if last else
               np.stack([centre, np.maximum(centre - d, 0.0), np.minimum(centre + d, 1.0)],
                        axis=1))
-        w, r = evaluate(th)
+        todo = np.ones(n, dtype=bool)
+        w = np.empty((n, th.shape[1], vmax.size))
+        if k == 0 and pre is not None:
+            seg, br, wb = pre
+            j = np.minimum(np.searchsorted(seg, idx), seg.size - 1)
+            use = (seg[j] == idx) & (np.abs(br[j, 0] - theta) <= 0.25 * d)
+            if use.any():
+                centre[use] = br[j[use], 0]
+                th[use] = br[j[use]]
+                w[use] = wb[j[use]]
+                todo = ~use
+        if todo.all():
+            w = speeds(th, pick)
+        elif todo.any():
+            w[todo] = speeds(th[todo], pick[todo])
+        r = ratios(th, w)
         rm = r.max(axis=2)                              # (n, c)
         c = np.argmax(np.where(np.isnan(rm), -np.inf, rm), axis=1)   # the first one on ties
         better = rm[pick, c] > best_r
@@ -717,7 +748,7 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
         if last:
             break
         if row is None:
-            row = np.argmax(r[:, 0], axis=1)            # the row that peaks at theta
+            row = np.argmax(r[:, 0], axis=1)            # the row that peaks at the centre
         f0, f1, f2 = r[pick, 1, row], r[pick, 0, row], r[pick, 2, row]
         a_, b_ = th[:, 1] - centre, th[:, 2] - centre   # parabola through (a, f0), (0, f1), (b, f2)
         with np.errstate(divide="ignore", invalid="ignore"):
