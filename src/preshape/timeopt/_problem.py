@@ -213,7 +213,8 @@ class ConstraintSet:
                                         dtype=float)
 
         def cat_dw() -> np.ndarray:
-            parts = [np.broadcast_to(np.nan if sp.dw is None else sp.dw, np.shape(sp.w))
+            parts = [sp.dw if sp.dw is not None and np.shape(sp.dw) == np.shape(sp.w) else
+                     np.broadcast_to(np.nan if sp.dw is None else sp.dw, np.shape(sp.w))
                      for sp in speeds]
             return np.ascontiguousarray(parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1),
                                         dtype=float)
@@ -233,8 +234,8 @@ class ConstraintSet:
             units=[u for r in rows for u in r.unit], speed_units=[u for sp in speeds for u in sp.unit],
             rest0=self.rest0)
         # one reduction when all are finite (a NaN or inf makes the sum non-finite)
-        if not (math.isfinite(float(np.sum(prob.a))) and math.isfinite(float(np.sum(prob.b)))
-                and math.isfinite(float(np.sum(prob.c))) and math.isfinite(float(np.sum(prob.v)))):
+        if not (math.isfinite(prob.a.sum()) and math.isfinite(prob.b.sum())
+                and math.isfinite(prob.c.sum()) and math.isfinite(prob.v.sum())):
             for name, arr in (("a", prob.a), ("b", prob.b), ("c", prob.c), ("v", prob.v)):
                 if not np.isfinite(arr).all():
                     i, r = np.argwhere(~np.isfinite(arr))[0]

@@ -253,6 +253,14 @@ def _shrink(lo: np.ndarray, hi: np.ndarray, f: float) -> tuple[np.ndarray, np.nd
                 np.where(np.isfinite(hi), mid + f * (hi - mid), hi))
 
 
+def _per_point(bound: np.ndarray, npts: int) -> np.ndarray:
+    """``bound`` (m,) repeated at ``npts`` points, shape (npts, m) (a new array: cheaper
+    than ``np.broadcast_to`` and the copy that the problem makes of it)."""
+    out = np.empty((npts, bound.shape[0]))
+    out[:] = bound
+    return out
+
+
 def _fraction(value: float, what: str) -> float:
     f = float(value)
     if not (np.isfinite(f) and 0 < f <= 1):
@@ -302,8 +310,7 @@ class JointTorqueLimit(Constraint):
         npts = samples.n_points
         fc = np.asarray(robot.friction.coulomb, float) if friction else np.zeros(n)
         v = robot.friction.viscous * samples.dq if friction else np.zeros_like(a)
-        return Rows(a=a, b=b, c=c, v=v, lo=np.broadcast_to(lo, (npts, n)),
-                    hi=np.broadcast_to(hi, (npts, n)),
+        return Rows(a=a, b=b, c=c, v=v, lo=_per_point(lo, npts), hi=_per_point(hi, npts),
                     names=[f"torque {joint_name(j)}" for j in range(n)], coulomb=fc,
                     joint=np.arange(n, dtype=np.int64), static=[True] * n, unit=["N·m"] * n)
 
@@ -327,7 +334,7 @@ class JointAccelerationLimit(Constraint):
         lo, hi = _bounds("qdd_min", "qdd_max", self.qdd_min, self.qdd_max, n, "rad/s²")
         npts = samples.n_points
         return Rows(a=samples.dq, b=samples.ddq, c=np.zeros((npts, n)), v=np.zeros((npts, n)),
-                    lo=np.broadcast_to(lo, (npts, n)), hi=np.broadcast_to(hi, (npts, n)),
+                    lo=_per_point(lo, npts), hi=_per_point(hi, npts),
                     names=[f"acceleration {joint_name(j)}" for j in range(n)],
                     unit=["rad/s²"] * n)
 
