@@ -105,7 +105,6 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from ..exceptions import InputError, PathError
-from ..robots._rigid_body_kernels import frame_ik_kernel
 from ..robots.base import Robot, as_samples
 from ..rotations import quaternion_from_matrix, rotvec_from_matrix
 from ._linalg import solve as batched_solve
@@ -325,7 +324,7 @@ class ToolPath(JointPath):
             raise InputError(f"length_scale: must be a positive length in m, got {length_scale}")
         self._posture_arg = None if posture is None else as_samples("posture", posture, n)[0]
         self._tree_kinematics = None if self.redundant else _tree_kinematics(robot)
-        # frame_ik_kernel's tree arguments (RigidBodyDynamics.frame_ik_args), on first use
+        # the frame's kernel arguments (RigidBodyDynamics.frame_ik_args), on first use
         self._ik_args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int,
                              np.ndarray, np.ndarray] | None = None
         self._build(length_scale)
@@ -398,14 +397,10 @@ class ToolPath(JointPath):
         if args is None:
             dyn, frame = self._tree_kinematics
             args = self._ik_args = dyn.frame_ik_args(frame)
-        # the kernel itself (the arrays are this path's own, of the right shapes): the
-        # checks of frame_inverse_kinematics cost more than the kernel on a few samples
-        c = np.ascontiguousarray
-        parent, kind, axis, rot, trans, joint, frame_rot, frame_trans = args
-        q, dq, ddq, res, singular = frame_ik_kernel(
-            parent, kind, axis, rot, trans, joint, frame_rot, frame_trans, c(q0, dtype=float),
-            c(tg.p, dtype=float), c(tg.R, dtype=float), c(tg.v, dtype=float),
-            c(tg.dv, dtype=float), 1, MAX_NEWTON, IK_TOL, _MAX_STEP)
+        # without the checks (the arrays are this path's own, of the right shapes): on a
+        # few samples they cost more than the kernel
+        q, dq, ddq, res, singular = self._tree_kinematics[0].frame_ik_unchecked(
+            args, q0, tg.p, tg.R, tg.v, tg.dv, 1, MAX_NEWTON, IK_TOL, _MAX_STEP)
         return None if singular >= 0 else (q, dq, ddq, res)
 
     def tool_points(self, s: ArrayLike) -> np.ndarray:

@@ -643,10 +643,8 @@ class RigidBodyDynamics:
     def frame_ik_args(self, frame: str | int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                       np.ndarray, np.ndarray, int, np.ndarray,
                                                       np.ndarray]:
-        """The tree's leading arguments of the compiled :func:`frame_ik_kernel` for a frame
-        (for callers that evaluate many small batches with arrays they built themselves,
-        e.g. :class:`~preshape.paths.tool.ToolPath`, and skip the checks of
-        :meth:`frame_inverse_kinematics`).
+        """The tree's leading arguments of the compiled kernel of
+        :meth:`frame_inverse_kinematics` for a frame (for :meth:`frame_ik_unchecked`).
 
         Parameters
         ----------
@@ -665,6 +663,38 @@ class RigidBodyDynamics:
                                                     t.frame_translation))
         return (t.parent, t.kind, t.axis, t.placement_rotation, t.placement_translation,
                 int(fj[f]), fr[f], ft[f])
+
+    def frame_ik_unchecked(self, args: tuple, q_start: np.ndarray, p: np.ndarray,
+                           R: np.ndarray, v: np.ndarray, dv: np.ndarray, min_steps: int,
+                           max_iter: int, tol: float, max_step: float
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """:meth:`frame_inverse_kinematics` without its checks, for callers that evaluate
+        many small batches with arrays they built themselves (e.g.
+        :class:`~preshape.paths.tool.ToolPath`): on a few samples the checks cost more
+        than the kernel.
+
+        Parameters
+        ----------
+        args : tuple
+            :meth:`frame_ik_args` of the frame.
+        q_start, p, R, v, dv : ndarray
+            As :meth:`frame_inverse_kinematics`, float64, C-contiguous, of its shapes
+            (converted here when they are not).
+        min_steps, max_iter : int
+        tol, max_step : float
+
+        Returns
+        -------
+        q, dq, ddq, res, singular
+            As :meth:`frame_inverse_kinematics`.
+        """
+        c = np.ascontiguousarray
+        parent, kind, axis, rot, trans, joint, frame_rot, frame_trans = args
+        q, dq, ddq, res, singular = frame_ik_kernel(
+            parent, kind, axis, rot, trans, joint, frame_rot, frame_trans,
+            c(q_start, dtype=float), c(p, dtype=float), c(R, dtype=float), c(v, dtype=float),
+            c(dv, dtype=float), int(min_steps), int(max_iter), float(tol), float(max_step))
+        return q, dq, ddq, res, int(singular)
 
     def _frame(self, q, qd, frame, want_jacobian, want_acceleration):
         t = self.tree
