@@ -212,11 +212,10 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
     length = float(path.length)
     breaks = np.asarray(getattr(path, "breaks", ()), dtype=float)
     knots = np.asarray(getattr(path, "knots", ()), dtype=float)
-    uniform = np.linspace(0.0, length, N + 1)
     s: np.ndarray | None = None
     brk: np.ndarray | None = None
     if not (grid == "adaptive" and N >= 16):   # else the adaptive grid replaces it
-        s, brk = with_breaks(uniform, breaks, knots)
+        s, brk = with_breaks(np.linspace(0.0, length, N + 1), breaks, knots)
     fi = coarse = mid0 = None
     if N >= 16:
         if grid == "adaptive":
@@ -235,8 +234,8 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
     if grid == "adaptive" and coarse is not None:
         s, brk = with_breaks(adapted_grid(coarse[0], coarse[1], coarse[2], task.S, N), breaks,
                              knots)
-    elif s is None:
-        s, brk = with_breaks(uniform, breaks, knots)
+    elif s is None:                            # the coarse pass failed: a uniform grid
+        s, brk = with_breaks(np.linspace(0.0, length, N + 1), breaks, knots)
     assert s is not None and brk is not None
     if _viscous(task, s):
         s, brk = with_breaks(_graded_ends(s, task.rest0, task.rest1, N), breaks, knots)
