@@ -688,6 +688,9 @@ class RigidBodyDynamics:
         q, dq, ddq, res, singular
             As :meth:`frame_inverse_kinematics`.
         """
+        if self.n_joints != 6:
+            raise InputError(f"frame_ik_unchecked: needs six joints (a square Jacobian), "
+                             f"the tree has {self.n_joints}")
         c = np.ascontiguousarray
         parent, kind, axis, rot, trans, joint, frame_rot, frame_trans = args
         q, dq, ddq, res, singular = frame_ik_kernel(
