@@ -203,7 +203,7 @@ class _Targets:
     def __init__(self, path: ToolPath, s: np.ndarray):
         self.s = s
         self.p, dp, ddp = path.curve._derivatives(s)
-        self.R, om, al = path.orientation.derivatives(s)
+        self.R, om, al = path.orientation._derivatives(s)
         self.v = np.concatenate([dp, om], axis=1)
         self.dv = np.concatenate([ddp, al], axis=1)
 
@@ -326,6 +326,9 @@ class ToolPath(JointPath):
             raise InputError(f"length_scale: must be a positive length in m, got {length_scale}")
         self._posture_arg = None if posture is None else as_samples("posture", posture, n)[0]
         self._tree_kinematics = None if self.redundant else _tree_kinematics(robot)
+        # the frame's kernel arguments (RigidBodyDynamics.frame_ik_args), on first use
+        self._ik_args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int,
+                             np.ndarray, np.ndarray] | None = None
         self._build(length_scale)
 
     # ----------------------------------------------------------------- public
@@ -392,10 +395,14 @@ class ToolPath(JointPath):
         vectorized route: other robots, or an exactly singular Jacobian)."""
         if self._tree_kinematics is None or q0.shape[0] == 0:
             return None
-        dyn, frame = self._tree_kinematics
-        q, dq, ddq, res, singular = dyn.frame_inverse_kinematics(
-            q0, tg.p, tg.R, tg.v, tg.dv, frame, min_steps=1,
-            max_iter=MAX_NEWTON, tol=IK_TOL, max_step=_MAX_STEP)
+        args = self._ik_args
+        if args is None:
+            dyn, frame = self._tree_kinematics
+            args = self._ik_args = dyn.frame_ik_args(frame)
+        # without the checks (the arrays are this path's own, of the right shapes): on a
+        # few samples they cost more than the kernel
+        q, dq, ddq, res, singular = self._tree_kinematics[0].frame_ik_unchecked(
+            args, q0, tg.p, tg.R, tg.v, tg.dv, 1, MAX_NEWTON, IK_TOL, _MAX_STEP)
         return None if singular >= 0 else (q, dq, ddq, res)
 
     def tool_points(self, s: ArrayLike) -> np.ndarray:

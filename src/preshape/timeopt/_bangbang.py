@@ -70,6 +70,7 @@ _VERIFY_ABS = 1e-7  # added to it, relative to the row's scale
 _SPEED_EXACT = 1e-2  # a segment's speeds within this of a limit are checked on the path itself
 _SPEED_TRUST = 1e-10  # ... unless their interpolation is off by at most this (relative)
 _PEAK_ROUNDS = 2  # parabola steps that locate a speed peak inside such a segment
+_PEAK_D0 = 1.0 / 16.0  # half-width of their first bracket, relative to the segment
 
 
 def solve_bang_bang(robot: Robot, path: JointPath, *, n_grid: int = 1000,
@@ -211,11 +212,10 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
     length = float(path.length)
     breaks = np.asarray(getattr(path, "breaks", ()), dtype=float)
     knots = np.asarray(getattr(path, "knots", ()), dtype=float)
-    uniform = np.linspace(0.0, length, N + 1)
     s: np.ndarray | None = None
     brk: np.ndarray | None = None
     if not (grid == "adaptive" and N >= 16):   # else the adaptive grid replaces it
-        s, brk = with_breaks(uniform, breaks, knots)
+        s, brk = with_breaks(np.linspace(0.0, length, N + 1), breaks, knots)
     fi = coarse = mid0 = None
     if N >= 16:
         if grid == "adaptive":
@@ -234,8 +234,8 @@ def _design_grid(task: _Task, N: int, grid: str) -> _Fine:
     if grid == "adaptive" and coarse is not None:
         s, brk = with_breaks(adapted_grid(coarse[0], coarse[1], coarse[2], task.S, N), breaks,
                              knots)
-    elif s is None:
-        s, brk = with_breaks(uniform, breaks, knots)
+    elif s is None:                            # the coarse pass failed: a uniform grid
+        s, brk = with_breaks(np.linspace(0.0, length, N + 1), breaks, knots)
     assert s is not None and brk is not None
     if _viscous(task, s):
         s, brk = with_breaks(_graded_ends(s, task.rest0, task.rest1, N), breaks, knots)
@@ -374,7 +374,7 @@ def _first_margin(task: _Task, fine: _Fine) -> np.ndarray:
     ucp = np.concatenate([uc[:1], uc, uc[-1:]])
     jump = np.abs(np.diff(ucp)) * (uc.size / N)
     spread = np.maximum(jump[:-1], jump[1:])
-    j = np.clip(np.searchsorted(sc, 0.5 * (s[:-1] + s[1:])) - 1, 0, uc.size - 1)
+    j = np.minimum(np.maximum(np.searchsorted(sc, 0.5 * (s[:-1] + s[1:])) - 1, 0), uc.size - 1)
     spread = np.where(fine.cst, 0.0, spread[j])
     u_mid = np.diff(x_est) / (2 * H)
     est = stretch_margins(x_est, u_mid - 0.5 * spread, u_mid + 0.5 * spread, p.vcap, H,
@@ -576,7 +576,7 @@ def _chord_caps(fine: _Fine) -> np.ndarray:
         return f
     xs = np.where(np.concatenate([ok, [False]]) | np.concatenate([[False], ok]), x, 0.0)
     u = np.diff(xs) / (2 * fine.H)
-    ratio, _, _ = speed_ratios(fine.mid, p, xs, u, u, fine.H)
+    ratio, _, _ = speed_ratios(fine.mid, p, xs, u, u, fine.H, with_err=False)
     r = np.where(ok, ratio.max(axis=1), 1.0)
     seg = np.where(r > 1.0, (1.0 - 1e-9) / r**2, 1.0)
     f[:-1] = np.minimum(f[:-1], seg)
@@ -649,23 +649,32 @@ def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution,
     ratio, theta, err = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact)
     near = (row_max(ratio) > 1.0 - _SPEED_EXACT) & ~fine.brk & (err > _SPEED_TRUST)
     new = np.flatnonzero(near & ~exact.have)
+    pre = None
     if new.size:
+        # the samples, and in the same evaluation of the path the first bracket of the peak
+        # search around the interpolated peak (used when the samples confirm that peak)
         th = np.asarray(SPEED_THETAS)
-        si = (fine.s[new][:, None] + th[None, :] * fine.H[new][:, None]).ravel()
-        exact.w[new] = task.cset.speeds(si).reshape(new.size, th.size, -1)
+        t_est = theta[new]
+        br = np.stack([t_est, np.maximum(t_est - _PEAK_D0, 0.0), np.minimum(t_est + _PEAK_D0, 1.0)],
+                      axis=1)
+        at = np.concatenate([np.broadcast_to(th, (new.size, th.size)), br], axis=1)
+        si = (fine.s[new][:, None] + at * fine.H[new][:, None]).ravel()
+        w_all = task.cset.speeds(si).reshape(new.size, at.shape[1], -1)
+        exact.w[new] = w_all[:, :th.size]
         exact.have[new] = True
+        pre = (new, br, w_all[:, th.size:])
     near |= exact.have & (row_max(ratio) > 1.0 - _SPEED_EXACT)
     if new.size:
         # the ratios and peaks of those segments move with the path's own values (the
         # others are unchanged: each segment is computed alone)
         r_new, t_new, _ = speed_ratios(fine.mid, fine.p, sol.x, sol.u0, sol.u1, fine.H, exact,
-                                       segments=new)
+                                       segments=new, with_err=False)
         ratio[new] = r_new[new]
         theta[new] = t_new[new]
     if not near.any():
         return ratio
     idx = np.flatnonzero(near)
-    th, w = _refined_peaks(task, fine, sol, idx, theta[idx])
+    th, w = _refined_peaks(task, fine, sol, idx, theta[idx], pre)
     exact.w_peak[idx] = w
     exact.theta[idx] = th
     exact.peak[idx] = True
@@ -673,51 +682,79 @@ def _exact_speeds(task: _Task, fine: _Fine, sol: _Solution,
 
 
 def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
-                   theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   theta: np.ndarray, pre: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Where the largest speed ratio of segments ``idx`` peaks, to about 1e-9: from the
     estimate ``theta`` (fractions of the segments), :data:`_PEAK_ROUNDS` vertices of the
-    parabola through the path's own speed rows at ``theta`` and ``theta ± d`` (``d`` from
-    1/16 of the segment, halved each round). Returns the best point found per segment and
-    its speed rows, shapes (n,) and (n, k)."""
+    parabola through the path's own speed rows at a centre and the centre ``± d`` (``d``
+    from :data:`_PEAK_D0` of the segment, halved each round; the first centre is
+    ``theta``, the next the last vertex), the three points of a round in one evaluation
+    of the path, the last vertex in one more. ``pre = (segments, brackets, w)``: first
+    brackets (n, 3) already evaluated (speed rows (n, 3, k)), around an earlier estimate
+    of the peak; a segment of ``idx`` among them starts from its bracket when that
+    estimate is within ``d / 4`` of ``theta``. Returns the best point found per segment
+    and its speed rows, shapes (n,) and (n, k)."""
     H, s0, vmax = fine.H[idx], fine.s[idx], fine.p.vmax
+    n = idx.size
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(np.isfinite(vmax) & (vmax > 0), 1.0 / vmax, 0.0)
+    x0, u0 = sol.x[idx][:, None], sol.u0[idx][:, None]
+    kap = ((sol.u1[idx] - sol.u0[idx]) / H)[:, None]
 
-    def ratios(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        w = task.cset.speeds(s0 + th * H)
-        return w, with_speed(th, w)
+    def speeds(th: np.ndarray, which: np.ndarray) -> np.ndarray:
+        """The path's speed rows (m, c, k) at fractions ``th`` (m, c) of segments ``which``."""
+        return task.cset.speeds((s0[which][:, None] + th * H[which][:, None]).ravel()
+                                ).reshape(th.shape[0], th.shape[1], -1)
 
-    def with_speed(th: np.ndarray, w: np.ndarray) -> np.ndarray:
-        d = th * H
-        x = sol.x[idx] + 2.0 * sol.u0[idx] * d + (sol.u1[idx] - sol.u0[idx]) / H * d * d
-        return w * np.sqrt(np.maximum(x, 0.0))[:, None] * inv[None, :]
+    def ratios(th: np.ndarray, w: np.ndarray) -> np.ndarray:
+        d = th * H[:, None]
+        x = x0 + 2.0 * u0 * d + kap * d * d
+        return w * np.sqrt(np.maximum(x, 0.0))[:, :, None] * inv
 
+    pick = np.arange(n)
     best_th = theta.copy()
-    best_w, r = ratios(theta)
-    best_r = r.max(axis=1)
-    row = np.argmax(r, axis=1)
-    pick = np.arange(idx.size)
-    d = 1.0 / 16.0
-    for _ in range(_PEAK_ROUNDS):
-        lo_t, hi_t = np.clip(best_th - d, 0.0, 1.0), np.clip(best_th + d, 0.0, 1.0)
-        # both brackets in one evaluation of the path (its rows are pointwise)
-        w2 = task.cset.speeds(np.concatenate([s0 + lo_t * H, s0 + hi_t * H]))
-        w_lo, w_hi = w2[:idx.size], w2[idx.size:]
-        r_lo, r_hi = with_speed(lo_t, w_lo), with_speed(hi_t, w_hi)
-        f0, f2 = r_lo[pick, row], r_hi[pick, row]
-        f1 = best_r
-        a_, b_ = lo_t - best_th, hi_t - best_th          # parabola through (a, f0), (0, f1), (b, f2)
+    best_w = np.zeros((n, vmax.size))
+    best_r = np.full(n, -np.inf)
+    row = None
+    centre = theta.copy()
+    d = _PEAK_D0
+    for k in range(_PEAK_ROUNDS + 1):
+        last = k == _PEAK_ROUNDS
+        th = (centre[:, None] if last else
+              np.stack([centre, np.maximum(centre - d, 0.0), np.minimum(centre + d, 1.0)],
+                       axis=1))
+        todo = np.ones(n, dtype=bool)
+        w = np.empty((n, th.shape[1], vmax.size))
+        if k == 0 and pre is not None:
+            seg, br, wb = pre
+            j = np.minimum(np.searchsorted(seg, idx), seg.size - 1)
+            use = (seg[j] == idx) & (np.abs(br[j, 0] - theta) <= 0.25 * d)
+            if use.any():
+                centre[use] = br[j[use], 0]
+                th[use] = br[j[use]]
+                w[use] = wb[j[use]]
+                todo = ~use
+        if todo.all():
+            w = speeds(th, pick)
+        elif todo.any():
+            w[todo] = speeds(th[todo], pick[todo])
+        r = ratios(th, w)
+        rm = r.max(axis=2)                              # (n, c)
+        c = np.argmax(np.where(np.isnan(rm), -np.inf, rm), axis=1)   # the first one on ties
+        better = rm[pick, c] > best_r
+        best_th = np.where(better, th[pick, c], best_th)
+        best_w = np.where(better[:, None], w[pick, c], best_w)
+        best_r = np.where(better, rm[pick, c], best_r)
+        if last:
+            break
+        if row is None:
+            row = np.argmax(r[:, 0], axis=1)            # the row that peaks at the centre
+        f0, f1, f2 = r[pick, 1, row], r[pick, 0, row], r[pick, 2, row]
+        a_, b_ = th[:, 1] - centre, th[:, 2] - centre   # parabola through (a, f0), (0, f1), (b, f2)
         with np.errstate(divide="ignore", invalid="ignore"):
             num = b_ * b_ * (f0 - f1) - a_ * a_ * (f2 - f1)
             den = 2.0 * (b_ * (f0 - f1) - a_ * (f2 - f1))
             off = np.where((den != 0) & np.isfinite(num / den), num / den, 0.0)
-        new_t = np.clip(best_th + np.clip(off, a_, b_), 0.0, 1.0)
-        w_new, r_new = ratios(new_t)
-        for th_c, w_c, r_c in ((lo_t, w_lo, r_lo), (hi_t, w_hi, r_hi), (new_t, w_new, r_new)):
-            better = r_c.max(axis=1) > best_r
-            best_th = np.where(better, th_c, best_th)
-            best_w = np.where(better[:, None], w_c, best_w)
-            best_r = np.where(better, r_c.max(axis=1), best_r)
+        centre = np.minimum(np.maximum(centre + np.minimum(np.maximum(off, a_), b_), 0.0), 1.0)
         d *= 0.5
     return best_th, best_w
 

@@ -10,6 +10,7 @@ on ``x`` from the first-order (speed) rows. The solver's kernels
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,22 +90,45 @@ class Problem:
     speed_units: list[str]
     rest0: bool
     stop: np.ndarray | None = None     # (n_points, n_joints): q'_j is zero there (a sign change)
-    U0: np.ndarray = field(init=False)
-    L0: np.ndarray = field(init=False)
-    vcap: np.ndarray = field(init=False)
-    azero: np.ndarray = field(init=False)
     touch: np.ndarray | None = None
+    _bounds: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.stop is None:
             self.stop = np.zeros(self.dq.shape, dtype=np.bool_)
-        self.update()
 
     def update(self) -> None:
         """Recompute the bounds ``U0``, ``L0`` and the speed cap (after ``stop`` changed)."""
-        self.U0, self.L0, self.vcap, self.azero = limits_kernel(
-            self.a, self.c, self.dq, self.stop, self.coulomb, self.joint, self.lo, self.hi,
-            self.w, self.vmax, self.rest0, False)
+        self._bounds = None
+
+    def _limits(self) -> tuple:
+        # computed on first use: a problem that is only cut into parts (the grid points
+        # and the middles, evaluated together) or joined never needs its own
+        if self._bounds is None:
+            self._bounds = limits_kernel(self.a, self.c, self.dq, self.stop, self.coulomb,
+                                         self.joint, self.lo, self.hi, self.w, self.vmax,
+                                         self.rest0, False)
+        return self._bounds
+
+    @property
+    def U0(self) -> np.ndarray:
+        """Upper bounds on ``a u + b x + v sqrt(x)`` per point and row, shape (n_points, m)."""
+        return self._limits()[0]
+
+    @property
+    def L0(self) -> np.ndarray:
+        """Lower bounds, shape (n_points, m)."""
+        return self._limits()[1]
+
+    @property
+    def vcap(self) -> np.ndarray:
+        """The speed rows' cap on ``x = sd²`` per point, shape (n_points,)."""
+        return self._limits()[2]
+
+    @property
+    def azero(self) -> np.ndarray:
+        """Per-row zero-inertia thresholds, shape (m,)."""
+        return self._limits()[3]
 
     def subset(self, idx: np.ndarray | slice) -> Problem:
         """The problem on the points ``idx`` (no new evaluation; a slice gives views)."""
@@ -184,7 +208,16 @@ class ConstraintSet:
                              "SecondOrderConstraint) bounds the path acceleration")
         npts, n = samples.n_points, self.robot.n_joints
         def cat(key: str) -> np.ndarray:
+            if len(rows) == 1:      # one constraint: its own array (copied if not contiguous)
+                return np.ascontiguousarray(getattr(rows[0], key), dtype=float)
             return np.ascontiguousarray(np.concatenate([getattr(r, key) for r in rows], axis=1),
+                                        dtype=float)
+
+        def cat_dw() -> np.ndarray:
+            parts = [sp.dw if sp.dw is not None and np.shape(sp.dw) == np.shape(sp.w) else
+                     np.broadcast_to(np.nan if sp.dw is None else sp.dw, np.shape(sp.w))
+                     for sp in speeds]
+            return np.ascontiguousarray(parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1),
                                         dtype=float)
 
         prob = Problem(
@@ -194,21 +227,21 @@ class ConstraintSet:
             dq=np.ascontiguousarray(samples.dq),
             w=(np.ascontiguousarray(np.concatenate([sp.w for sp in speeds], axis=1), dtype=float)
                if speeds else np.zeros((npts, 0))),
-            dw=(np.ascontiguousarray(np.concatenate([np.broadcast_to(np.nan if sp.dw is None else sp.dw,
-                                                                     np.shape(sp.w))
-                                                     for sp in speeds], axis=1), dtype=float)
-                if speeds else np.zeros((npts, 0))),
+            dw=cat_dw() if speeds else np.zeros((npts, 0)),
             vmax=(np.concatenate([sp.vmax for sp in speeds]).astype(float) if speeds else np.zeros(0)),
             names=[nm for r in rows for nm in r.names],
             speed_names=[nm for sp in speeds for nm in sp.names],
             static=[st for r in rows for st in r.static],
             units=[u for r in rows for u in r.unit], speed_units=[u for sp in speeds for u in sp.unit],
             rest0=self.rest0)
-        for name, arr in (("a", prob.a), ("b", prob.b), ("c", prob.c), ("v", prob.v)):
-            if not np.isfinite(arr).all():
-                i, r = np.argwhere(~np.isfinite(arr))[0]
-                raise InputError(f"path: coefficient {name} of {prob.names[r]} is not finite at "
-                                 f"{where(self.path, s[i])}")
+        # one reduction when all are finite (a NaN or inf makes the sum non-finite)
+        if not (math.isfinite(prob.a.sum()) and math.isfinite(prob.b.sum())
+                and math.isfinite(prob.c.sum()) and math.isfinite(prob.v.sum())):
+            for name, arr in (("a", prob.a), ("b", prob.b), ("c", prob.c), ("v", prob.v)):
+                if not np.isfinite(arr).all():
+                    i, r = np.argwhere(~np.isfinite(arr))[0]
+                    raise InputError(f"path: coefficient {name} of {prob.names[r]} is not finite at "
+                                     f"{where(self.path, s[i])}")
         if prob.joint.size and prob.joint.max() >= n:
             raise InputError(f"constraint rows name joint {int(prob.joint.max()) + 1} of a "
                              f"{n}-joint robot")
@@ -226,13 +259,15 @@ class ConstraintSet:
         samples = PathSamples(self.robot, self.path, s)
         outs = [con.rows(samples, self.friction) for con in self.constraints if con.first_order]
         ws = [out.w for out in outs if isinstance(out, SpeedRows)]
+        if len(ws) == 1:
+            return np.asarray(ws[0], dtype=float)
         return np.concatenate(ws, axis=1) if ws else np.zeros((samples.n_points, 0))
 
     def scales(self, prob: Problem) -> np.ndarray:
         """Per-row scale: the larger finite bound magnitude along the path (else 1)."""
         lim = np.where(np.isfinite(prob.hi), np.abs(prob.hi), 0.0)
         lim = np.maximum(lim, np.where(np.isfinite(prob.lo), np.abs(prob.lo), 0.0))
-        top = row_max(lim.T.copy()) if lim.shape[0] else np.zeros(lim.shape[1])
+        top = np.max(lim, axis=0) if lim.shape[0] else np.zeros(lim.shape[1])   # NaN propagates
         return np.where(top > 0, top, 1.0)
 
 
