@@ -98,7 +98,7 @@ KERNELS: tuple[tuple[str, str, str], ...] = (
      "Tuple((float64[:, ::1], float64[::1], float64[::1]))(float64[::1], float64[:, ::1], "
      "float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1], float64[::1], "
      "float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], boolean[::1], "
-     "float64[:, :, ::1], boolean[::1], float64[::1], float64[:, ::1], int64[::1])"),
+     "float64[:, :, ::1], boolean[::1], float64[::1], float64[:, ::1], int64[::1], boolean)"),
     ("preshape.timeopt._problem", "limits_kernel",
      "Tuple((float64[:, ::1], float64[:, ::1], float64[::1], float64[::1]))(float64[:, ::1], "
      "float64[:, ::1], float64[:, ::1], boolean[:, ::1], float64[::1], int64[::1], float64[:, ::1], "
