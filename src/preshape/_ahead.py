@@ -350,26 +350,32 @@ def _matcher(signature: str) -> Callable[[tuple], bool]:
             specs.append(("int" if arg == "int64" else "scalar", scalars[arg]))
         else:
             raise ValueError(f"preshape._ahead: argument type {arg} not supported ahead of time")
-    n = len(specs)
-    ndarray = np.ndarray
-
-    def matches(values: tuple) -> bool:
-        if len(values) != n:
-            return False
-        for v, spec in zip(values, specs, strict=True):
-            kind = spec[0]
-            if kind == "array" or kind == "readonly":
-                if type(v) is not ndarray or v.dtype != spec[1] or v.ndim != spec[2]:
-                    return False
-                flags = v.flags
-                if not flags.aligned or flags.writeable != (kind == "array") or (
-                        spec[3] and not flags.c_contiguous):
-                    return False
-            elif type(v) not in spec[1] or (kind == "int" and not -2**63 <= v < 2**63):
-                return False
-        return True
-
-    return matches
+    # One expression per argument, joined into one function: this test runs before every
+    # call (about 30 per plan), and a loop over the specs cost ~8 us per call with 18 arrays.
+    # ``flags.carray``: C-contiguous, aligned and writeable; ``flags.behaved``: aligned and
+    # writeable (dtypes compared with ==: arrays made by numba code carry dtype objects of
+    # their own).
+    names: dict[str, Any] = {"nd": np.ndarray}
+    terms = [f"len(a) == {len(specs)}"]
+    for k, spec in enumerate(specs):
+        v = f"a[{k}]"
+        if spec[0] in ("array", "readonly"):
+            names[f"D{k}"] = spec[1]
+            head = f"type({v}) is nd and {v}.dtype == D{k} and {v}.ndim == {spec[2]}"
+            if spec[0] == "readonly":
+                flags = f"{v}.flags.c_contiguous and {v}.flags.aligned and not {v}.flags.writeable"
+            else:
+                flags = f"{v}.flags.carray" if spec[3] else f"{v}.flags.behaved"
+            terms.append(f"({head} and {flags})")
+        else:
+            names[f"S{k}"] = spec[1]
+            term = f"type({v}) in S{k}"
+            if spec[0] == "int":
+                term += f" and -9223372036854775808 <= {v} <= 9223372036854775807"
+            terms.append(f"({term})")
+    source = "def matches(a):\n    return bool(" + "\n        and ".join(terms) + ")\n"
+    exec(compile(source, f"<preshape._ahead matcher {signature[:40]}>", "exec"), names)
+    return names["matches"]
 
 
 def ahead(dispatcher: Any) -> Callable[..., Any]:
