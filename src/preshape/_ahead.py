@@ -299,6 +299,15 @@ def status() -> tuple[str, str]:
 _TRACE: list[tuple[str, tuple]] | None = None
 
 
+class _Fast:
+    """``on``: the wrappers' fast path is open (the extension enabled, nothing traced)."""
+
+    on = _ENABLED
+
+
+_FAST = _Fast()
+
+
 def _arguments(signature: str) -> list[str]:
     """The argument types of a signature in :data:`KERNELS`' notation, as written there."""
     depth, start = 0, 0
@@ -323,7 +332,13 @@ def _arguments(signature: str) -> list[str]:
 
 
 def _matcher(signature: str) -> Callable[[tuple], bool]:
-    """A test that arguments have exactly the types numba would give them for ``signature``.
+    """A test that arguments have exactly the types numba would give them for ``signature``
+    (:func:`_specs` read by :func:`_condition`)."""
+    return _compiled_test(_condition(_specs(signature)))
+
+
+def _specs(signature: str) -> list[tuple]:
+    """What each argument must be for ``signature``, in the notation of :data:`KERNELS`.
 
     The extension's own wrappers do not check: they would read an int64 array as float64, a
     strided array as contiguous, a 2-D array as 1-D. So only exact matches go there: arrays of
@@ -350,32 +365,48 @@ def _matcher(signature: str) -> Callable[[tuple], bool]:
             specs.append(("int" if arg == "int64" else "scalar", scalars[arg]))
         else:
             raise ValueError(f"preshape._ahead: argument type {arg} not supported ahead of time")
-    # One expression per argument, joined into one function: this test runs before every
-    # call (about 30 per plan), and a loop over the specs cost ~8 us per call with 18 arrays.
-    # ``flags.carray``: C-contiguous, aligned and writeable; ``flags.behaved``: aligned and
-    # writeable (dtypes compared with ==: arrays made by numba code carry dtype objects of
-    # their own).
+    return specs
+
+
+def _condition(specs: list[tuple]) -> tuple[str, dict[str, Any]]:
+    """``(expression in a, names it uses)``: true when the tuple ``a`` matches ``specs``.
+
+    One expression per argument, joined: the test runs before every call (hundreds per
+    smooth solve), and a loop over the specs cost ~8 us per call with 18 arrays.
+    ``flags.carray``: C-contiguous, aligned and writeable; ``flags.behaved``: aligned and
+    writeable (dtypes compared with ==: arrays made by numba code carry dtype objects of
+    their own).
+    """
+    import numpy as np
+
+    tag = f"_{id(specs)}_"
     names: dict[str, Any] = {"nd": np.ndarray}
     terms = [f"len(a) == {len(specs)}"]
     for k, spec in enumerate(specs):
         v = f"a[{k}]"
         if spec[0] in ("array", "readonly"):
-            names[f"D{k}"] = spec[1]
-            head = f"type({v}) is nd and {v}.dtype == D{k} and {v}.ndim == {spec[2]}"
+            names[f"D{tag}{k}"] = spec[1]
+            head = f"type({v}) is nd and {v}.dtype == D{tag}{k} and {v}.ndim == {spec[2]}"
             if spec[0] == "readonly":
                 flags = f"{v}.flags.c_contiguous and {v}.flags.aligned and not {v}.flags.writeable"
             else:
                 flags = f"{v}.flags.carray" if spec[3] else f"{v}.flags.behaved"
             terms.append(f"({head} and {flags})")
         else:
-            names[f"S{k}"] = spec[1]
-            term = f"type({v}) in S{k}"
+            names[f"S{tag}{k}"] = spec[1]
+            term = f"type({v}) in S{tag}{k}"
             if spec[0] == "int":
                 term += f" and -9223372036854775808 <= {v} <= 9223372036854775807"
             terms.append(f"({term})")
-    source = "def matches(a):\n    return bool(" + "\n        and ".join(terms) + ")\n"
-    exec(compile(source, f"<preshape._ahead matcher {signature[:40]}>", "exec"), names)
-    return names["matches"]
+    return "\n            and ".join(terms), names
+
+
+def _compiled_test(condition: tuple[str, dict[str, Any]]) -> Callable[[tuple], bool]:
+    """The condition of :func:`_condition` as a function of the argument tuple."""
+    expr, names = condition
+    space = dict(names)
+    exec(compile(f"def matches(a):\n    return bool({expr})\n", "<preshape._ahead matcher>", "exec"), space)
+    return space["matches"]
 
 
 def ahead(dispatcher: Any) -> Callable[..., Any]:
@@ -400,16 +431,16 @@ def ahead(dispatcher: Any) -> Callable[..., Any]:
     if not listed:
         return dispatcher
     module = _load()["module"]
-    tests = [_matcher(sig) for sig, _ in listed]
-    found = [(test, getattr(module, export, None)) for test, (_, export) in zip(tests, listed, strict=True)]
-    routes: list[tuple[Callable[[tuple], bool], Callable[..., Any]]] = [
-        (test, compiled) for test, compiled in found if compiled is not None]
+    specs = [_specs(sig) for sig, _ in listed]
+    tests = [_compiled_test(_condition(sp)) for sp in specs]
+    found = [(sp, test, getattr(module, export, None))
+             for sp, test, (_, export) in zip(specs, tests, listed, strict=True)]
+    routes = [(test, compiled) for _, test, compiled in found if compiled is not None]
 
     def matches(args: tuple) -> bool:
         return any(test(args) for test in tests)
 
-    @functools.wraps(func)
-    def call(*args):
+    def slow(args: tuple) -> Any:   # tracing, or the extension turned off: the same routes
         if _TRACE is not None:
             _TRACE.append((name, args))
         if _ENABLED:
@@ -417,6 +448,22 @@ def ahead(dispatcher: Any) -> Callable[..., Any]:
                 if test(args):
                     return compiled(*args)
         return dispatcher(*args)
+
+    # the fast path, generated: one frame, the argument test inline
+    space: dict[str, Any] = {"F": _FAST, "slow": slow}
+    lines = ["def call(*a):", "    if F.on:"]
+    for k, (sp, _, compiled) in enumerate(found):
+        if compiled is None:
+            continue
+        expr, names = _condition(sp)
+        space.update(names)
+        space[f"C{k}"] = compiled
+        lines += [f"        if ({expr}):", f"            return C{k}(*a)"]
+    if len(lines) == 2:   # nothing compiled ahead for it: numba's, always
+        lines = ["def call(*a):"]
+    lines.append("    return slow(a)")
+    exec(compile("\n".join(lines) + "\n", f"<preshape._ahead {name}>", "exec"), space)
+    call = functools.wraps(func)(space["call"])
 
     call.jit = dispatcher  # type: ignore[attr-defined]
     call.matches = matches  # type: ignore[attr-defined]   # a listed signature (built or not)
@@ -428,10 +475,12 @@ def disabled() -> Iterator[None]:
     """Inside the block, every wrapped kernel is called through numba (for comparisons)."""
     global _ENABLED
     before, _ENABLED = _ENABLED, False
+    _FAST.on = False
     try:
         yield
     finally:
         _ENABLED = before
+        _FAST.on = _ENABLED and _TRACE is None
 
 
 @contextlib.contextmanager
@@ -439,7 +488,9 @@ def traced() -> Iterator[list[tuple[str, tuple]]]:
     """Inside the block, every call of a wrapped kernel is recorded as ``(symbol, args)``."""
     global _TRACE
     before, _TRACE = _TRACE, []
+    _FAST.on = False
     try:
         yield _TRACE
     finally:
         _TRACE = before
+        _FAST.on = _ENABLED and _TRACE is None
