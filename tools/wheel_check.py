@@ -2,12 +2,13 @@
 
     .venv/bin/python tools/wheel_check.py [--python PYTHON] [--keep]
 
-1. ``python -m build`` (sdist, then the wheel from the sdist: MANIFEST.in is checked
-   too) of a copy of the checkout (nothing is written into the checkout, which the tests
-   may be using), in a temporary folder outside it; the wheel must hold the robot models,
-   the shipped scenarios and the docs (``preshape/data/``);
-2. a fresh venv there (of ``--python``, default this interpreter), ``pip install`` the
-   wheel (core dependencies only: no extra);
+1. ``python -m build --sdist`` of a copy of the checkout (nothing is written into the
+   checkout, which the tests may be using), in a temporary folder outside it;
+2. a fresh venv there (of ``--python``, default this interpreter); its ``pip wheel`` builds
+   the wheel from the sdist (MANIFEST.in is checked too; the wheel carries the kernels
+   compiled ahead for that Python), which must hold the robot models, the shipped
+   scenarios, the docs (``preshape/data/``) and the compiled-ahead kernels; ``pip
+   install`` the wheel (core dependencies only: no extra);
 3. from a working folder there, with an empty kernel cache (the venv's own): ``preshape
    list``, ``help scenario``, then ``plan``, ``shape``, ``run`` and ``learn`` (budget 3) on
    ``builtin:dda``, and ``plan`` of a scenario printed by ``preshape list dda`` into the
@@ -71,8 +72,18 @@ def wheel_check(tmp: Path, python: str) -> None:
     shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
         ".git", ".venv*", "build", "dist", "*.egg-info", "__pycache__", ".*_cache", "demo-output",
         "*.so", "_kernels_ahead*.json"))
-    run([sys.executable, "-m", "build", "--outdir", dist, source], cwd=tmp, env=env,
-        label="python -m build (sdist, then the wheel from it)")
+    run([sys.executable, "-m", "build", "--sdist", "--outdir", dist, source], cwd=tmp, env=env,
+        label="python -m build --sdist")
+    sdists = sorted(dist.glob("preshape-*.tar.gz"))
+    check(len(sdists) == 1, f"expected one sdist in {dist}, found {sdists}")
+    venv = tmp / "venv"
+    run([python, "-m", "venv", venv], cwd=tmp, env=env, label=f"fresh venv ({python})")
+    py = venv / "bin" / "python"
+    exe = venv / "bin" / "preshape"
+    # the wheel from the sdist by the venv's own interpreter: it carries compiled kernels, so
+    # it is for that Python and platform (an isolated build with numba, as pip does it)
+    run([py, "-m", "pip", "wheel", "--quiet", "--no-deps", "--wheel-dir", dist, sdists[0]], cwd=tmp,
+        env=env, label="pip wheel (from the sdist, the compiled-ahead kernels included)")
     wheels = sorted(dist.glob("preshape-*.whl"))
     check(len(wheels) == 1, f"expected one wheel in {dist}, found {wheels}")
     wheel = wheels[0]
@@ -86,10 +97,6 @@ def wheel_check(tmp: Path, python: str) -> None:
           f"{wheel.name}: expected a platform wheel with the compiled-ahead kernels and their "
           f"build record, found {ahead}")
 
-    venv = tmp / "venv"
-    run([python, "-m", "venv", venv], cwd=tmp, env=env, label=f"fresh venv ({python})")
-    py = venv / "bin" / "python"
-    exe = venv / "bin" / "preshape"
     run([py, "-m", "pip", "install", "--quiet", wheel], cwd=tmp, env=env,
         label=f"pip install {wheel.name} (no extra)")
     where = run([py, "-c", "import preshape; print(preshape.__file__)"], cwd=work, env=env,

@@ -1,13 +1,14 @@
 """Kernels compiled ahead of time, when the package is built, so that a first plan compiles nothing.
 
-numba compiles a kernel the first time it is called (about 20 s for the 16 kernels a plan of
-a planar arm calls, once per machine: they are cached). The package's build compiles those
-kernels ahead of time, with numba's ``pycc``, into the extension module ``preshape._kernels_ahead``
-(``setup.py``); :func:`ahead` wraps each of them so that a call goes to the compiled-ahead
-function when its arguments have the types it was compiled for, and to numba's just-in-time
-dispatcher otherwise. Both compile the same Python source with the same LLVM, without fast
-math, so they return the same numbers bit for bit (``tests/test_ahead.py`` checks it on
-plans of both planar arms).
+numba compiles a kernel the first time it is called (about 20 s for the kernels a plan of a
+planar arm calls, 50 s for a six-joint arm's, once per machine: they are cached). The
+package's build compiles the kernels a plan calls from Python ahead of time, with numba's
+``pycc``, into the extension module ``preshape._kernels_ahead`` (``setup.py``); :func:`ahead`
+wraps each of them so that a call goes to the compiled-ahead function when its arguments
+have exactly the types it was compiled for, and to numba's just-in-time dispatcher
+otherwise. Both compile the same Python source with the same LLVM, without fast math, so
+they return the same numbers bit for bit (``tests/test_ahead.py`` checks it on plans of
+both planar arms and of the UR5e).
 
 The extension is used only if it was built from the very source now installed: the build
 records a SHA-256 digest of the source files it compiled (beside the extension, in
@@ -16,8 +17,10 @@ makes :func:`status` report ``"stale"`` and every call go to numba. ``PRESHAPE_A
 the environment turns the extension off (numba compiles everything, as without it).
 
 :data:`KERNELS` is the list of what is compiled ahead, with each kernel's signature; it is
-written by ``tools/ahead_table.py`` from the types a plan of the DDA arm passes, and
-``tests/test_ahead.py`` fails when the kernels' arguments change without it.
+written by ``tools/ahead_table.py`` from the types the plans of the shipped scenarios pass,
+and ``tests/test_ahead.py`` fails when the kernels' arguments change without it. A kernel
+numba code calls is not wrapped (numba needs its dispatcher under that name); one that
+Python calls too gets a second name for those calls (``_margins._chords_ahead``).
 """
 
 from __future__ import annotations
