@@ -37,24 +37,26 @@ $(STAMP_NEWEST): pyproject.toml setup.py
 
 install-newest: $(STAMP_NEWEST)
 
+# The kernels compiled ahead of time at install (preshape._ahead) are rebuilt when their
+# source changed since (otherwise an edited kernel runs through numba until the next install).
+# $(call ahead_fresh,VENV)
+ahead_fresh = @$(1)/bin/python -c "import sys, preshape.timeopt, preshape._ahead as a; \
+	sys.exit(a.status()[0] != 'loaded')" || $(1)/bin/python -m pip install --quiet --no-deps -e .
+
 demo: $(STAMP)
-	@$(BIN)/python $(AHEAD_LOADED) || $(BIN)/python -m pip install --quiet --no-deps -e .
+	$(call ahead_fresh,$(VENV))
 	$(BIN)/preshape demo --out $(DEMO_OUT)
 
 demo-quick: $(STAMP)
-	@$(BIN)/python $(AHEAD_LOADED) || $(BIN)/python -m pip install --quiet --no-deps -e .
+	$(call ahead_fresh,$(VENV))
 	$(BIN)/preshape demo --quick --out $(DEMO_OUT)
 
-# The kernels compiled ahead of time at install (preshape._ahead) are rebuilt when their
-# source changed since (otherwise an edited kernel runs through numba until the next install).
-AHEAD_LOADED = -c "import sys, preshape.timeopt, preshape._ahead as a; sys.exit(a.status()[0] != 'loaded')"
-
 test: $(STAMP)
-	@$(BIN)/python $(AHEAD_LOADED) || $(BIN)/python -m pip install --quiet --no-deps -e .
+	$(call ahead_fresh,$(VENV))
 	$(BIN)/python -m pytest -q
 
 test-newest: $(STAMP_NEWEST)
-	@$(VENV_NEWEST)/bin/python $(AHEAD_LOADED) || $(VENV_NEWEST)/bin/python -m pip install --quiet --no-deps -e .
+	$(call ahead_fresh,$(VENV_NEWEST))
 	$(VENV_NEWEST)/bin/python --version
 	$(VENV_NEWEST)/bin/python -m pytest -q
 

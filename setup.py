@@ -1,13 +1,14 @@
-"""Build hooks: the planar plan's kernels compiled ahead of time; the docs and example scenarios.
+"""Build hooks: a plan's kernels compiled ahead of time; the docs and example scenarios.
 
 Everything else is in pyproject.toml.
 
-The kernels (:data:`preshape._ahead.KERNELS`) are compiled by numba's ``pycc`` into the
-extension module ``preshape._kernels_ahead``, with a record of the source they came from
-(``<extension file>.json``) so that the package uses them only while that source is the
+The kernels a plan calls (:data:`preshape._ahead.KERNELS`) are compiled by numba's ``pycc``
+into the extension module ``preshape._kernels_ahead``, with a record of the source they came
+from (``<extension file>.json``) so that the package uses them only while that source is the
 installed one (:mod:`preshape._ahead`). The extension is optional: if it cannot be built (no
 C compiler), the build goes on and numba compiles the kernels on first use instead.
- The documentation (``docs/*.md``) and the example
+
+The documentation (``docs/*.md``) and the example
 scenarios (``examples/scenarios/*.toml``, with ``examples/fake_robot.py`` that the command
 scenario runs) have one home in the repository, where a reader looks for them; the wheel
 gets a copy under ``preshape/data/`` (``docs/``, ``scenarios/``, ``fake_robot.py``), so

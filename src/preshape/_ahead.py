@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import importlib
 import json
 import os
 from collections.abc import Callable, Iterator
@@ -262,8 +263,6 @@ def _load() -> dict[str, Any]:
     if not _ENABLED:
         return _STATE
     try:
-        import importlib
-
         mod = importlib.import_module(EXTENSION)
     except ImportError as exc:
         _STATE.update(status="missing", reason=f"not built ({exc})")
@@ -337,7 +336,7 @@ def _arguments(signature: str) -> list[str]:
 def _matcher(signature: str) -> Callable[[tuple], bool]:
     """A test that arguments have exactly the types numba would give them for ``signature``
     (:func:`_specs` read by :func:`_condition`)."""
-    return _compiled_test(_condition(_specs(signature)))
+    return _compiled_test(_condition(_specs(signature), "0"))
 
 
 def _specs(signature: str) -> list[tuple]:
@@ -371,8 +370,10 @@ def _specs(signature: str) -> list[tuple]:
     return specs
 
 
-def _condition(specs: list[tuple]) -> tuple[str, dict[str, Any]]:
+def _condition(specs: list[tuple], tag: str) -> tuple[str, dict[str, Any]]:
     """``(expression in a, names it uses)``: true when the tuple ``a`` matches ``specs``.
+
+    ``tag`` keeps the names of conditions that share one namespace apart.
 
     One expression per argument, joined: the test runs before every call (hundreds per
     smooth solve), and a loop over the specs cost ~8 us per call with 18 arrays.
@@ -382,7 +383,7 @@ def _condition(specs: list[tuple]) -> tuple[str, dict[str, Any]]:
     """
     import numpy as np
 
-    tag = f"_{id(specs)}_"
+    tag = f"_{tag}_"
     names: dict[str, Any] = {"nd": np.ndarray}
     terms = [f"len(a) == {len(specs)}"]
     for k, spec in enumerate(specs):
@@ -434,10 +435,10 @@ def ahead(dispatcher: Any) -> Callable[..., Any]:
     if not listed:
         return dispatcher
     module = _load()["module"]
-    specs = [_specs(sig) for sig, _ in listed]
-    tests = [_compiled_test(_condition(sp)) for sp in specs]
-    found = [(sp, test, getattr(module, export, None))
-             for sp, test, (_, export) in zip(specs, tests, listed, strict=True)]
+    conditions = [_condition(_specs(sig), str(k)) for k, (sig, _) in enumerate(listed)]
+    tests = [_compiled_test(cond) for cond in conditions]
+    found = [(cond, test, getattr(module, export, None))
+             for cond, test, (_, export) in zip(conditions, tests, listed, strict=True)]
     routes = [(test, compiled) for _, test, compiled in found if compiled is not None]
 
     def matches(args: tuple) -> bool:
@@ -454,17 +455,13 @@ def ahead(dispatcher: Any) -> Callable[..., Any]:
 
     # the fast path, generated: one frame, the argument test inline
     space: dict[str, Any] = {"F": _FAST, "slow": slow}
-    lines = ["def call(*a):", "    if F.on:"]
-    for k, (sp, _, compiled) in enumerate(found):
-        if compiled is None:
-            continue
-        expr, names = _condition(sp)
-        space.update(names)
-        space[f"C{k}"] = compiled
-        lines += [f"        if ({expr}):", f"            return C{k}(*a)"]
-    if len(lines) == 2:   # nothing compiled ahead for it: numba's, always
-        lines = ["def call(*a):"]
-    lines.append("    return slow(a)")
+    fast = []
+    for k, ((expr, names), _, compiled) in enumerate(found):
+        if compiled is not None:
+            space.update(names)
+            space[f"C{k}"] = compiled
+            fast += [f"        if ({expr}):", f"            return C{k}(*a)"]
+    lines = ["def call(*a):"] + (["    if F.on:"] + fast if fast else []) + ["    return slow(a)"]
     exec(compile("\n".join(lines) + "\n", f"<preshape._ahead {name}>", "exec"), space)
     call = functools.wraps(func)(space["call"])
 

@@ -22,7 +22,7 @@ import sys
 import tempfile
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -139,7 +139,9 @@ def compile_notice(command: str, stream: TextIO | None = None) -> Iterator[_Noti
     _ACTIVE.append(notice)
     if "numba" in sys.modules:   # someone loaded it: kernels may compile any time
         listen()
-    cancel = when_numba(listen) if not listening else (lambda: None)
+        cancel: Callable[[], None] = lambda: None  # noqa: E731
+    else:
+        cancel = when_numba(listen)
     try:
         yield notice
     finally:
