@@ -22,7 +22,7 @@ from ._margins import sliding_max, stretch_margins
 from ._messages import point_message, stage_message, where
 from ._passes import cold_backward, cold_forward, plain_solve
 from ._probe import (MAX_ADDED, MAX_LEVELS, SPEED_THETAS, ExactSpeeds, check, deviations,
-                     midpoints, speed_ratios, split, unresolved)
+                     midpoints, peak_round_kernel, speed_ratios, split, unresolved)
 from ._problem import TOL, ConstraintSet, Problem, check_args, check_rest_ends, row_any, row_max
 from ._reachability import BIG, backward_kernel, const_segments, forward_kernel, mvc_kernel
 from ._refine import REFINE_MIN, refine
@@ -697,24 +697,12 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
     n = idx.size
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(np.isfinite(vmax) & (vmax > 0), 1.0 / vmax, 0.0)
-    x0, u0 = sol.x[idx][:, None], sol.u0[idx][:, None]
-    kap = ((sol.u1[idx] - sol.u0[idx]) / H)[:, None]
-
-    def speeds(th: np.ndarray, which: np.ndarray) -> np.ndarray:
-        """The path's speed rows (m, c, k) at fractions ``th`` (m, c) of segments ``which``."""
-        return task.cset.speeds((s0[which][:, None] + th * H[which][:, None]).ravel()
-                                ).reshape(th.shape[0], th.shape[1], -1)
-
-    def ratios(th: np.ndarray, w: np.ndarray) -> np.ndarray:
-        d = th * H[:, None]
-        x = x0 + 2.0 * u0 * d + kap * d * d
-        return w * np.sqrt(np.maximum(x, 0.0))[:, :, None] * inv
-
-    pick = np.arange(n)
+    x0, u0 = sol.x[idx], sol.u0[idx]
+    kap = (sol.u1[idx] - u0) / H
     best_th = theta.copy()
     best_w = np.zeros((n, vmax.size))
     best_r = np.full(n, -np.inf)
-    row = None
+    row = np.full(n, -1, dtype=np.int64)
     centre = theta.copy()
     d = _PEAK_D0
     for k in range(_PEAK_ROUNDS + 1):
@@ -722,39 +710,27 @@ def _refined_peaks(task: _Task, fine: _Fine, sol: _Solution, idx: np.ndarray,
         th = (centre[:, None] if last else
               np.stack([centre, np.maximum(centre - d, 0.0), np.minimum(centre + d, 1.0)],
                        axis=1))
-        todo = np.ones(n, dtype=bool)
-        w = np.empty((n, th.shape[1], vmax.size))
+        todo = None
+        w = None
         if k == 0 and pre is not None:
             seg, br, wb = pre
             j = np.minimum(np.searchsorted(seg, idx), seg.size - 1)
             use = (seg[j] == idx) & (np.abs(br[j, 0] - theta) <= 0.25 * d)
-            if use.any():
+            if use.all():
+                centre, th, w = br[j, 0].copy(), br[j], wb[j]
+            elif use.any():
                 centre[use] = br[j[use], 0]
                 th[use] = br[j[use]]
+                w = np.empty((n, th.shape[1], vmax.size))
                 w[use] = wb[j[use]]
                 todo = ~use
-        if todo.all():
-            w = speeds(th, pick)
-        elif todo.any():
-            w[todo] = speeds(th[todo], pick[todo])
-        r = ratios(th, w)
-        rm = r.max(axis=2)                              # (n, c)
-        c = np.argmax(np.where(np.isnan(rm), -np.inf, rm), axis=1)   # the first one on ties
-        better = rm[pick, c] > best_r
-        best_th = np.where(better, th[pick, c], best_th)
-        best_w = np.where(better[:, None], w[pick, c], best_w)
-        best_r = np.where(better, rm[pick, c], best_r)
-        if last:
-            break
-        if row is None:
-            row = np.argmax(r[:, 0], axis=1)            # the row that peaks at the centre
-        f0, f1, f2 = r[pick, 1, row], r[pick, 0, row], r[pick, 2, row]
-        a_, b_ = th[:, 1] - centre, th[:, 2] - centre   # parabola through (a, f0), (0, f1), (b, f2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            num = b_ * b_ * (f0 - f1) - a_ * a_ * (f2 - f1)
-            den = 2.0 * (b_ * (f0 - f1) - a_ * (f2 - f1))
-            off = np.where((den != 0) & np.isfinite(num / den), num / den, 0.0)
-        centre = np.minimum(np.maximum(centre + np.minimum(np.maximum(off, a_), b_), 0.0), 1.0)
+        if w is None:
+            w = task.cset.speeds((s0[:, None] + th * H[:, None]).ravel()).reshape(n, th.shape[1], -1)
+        elif todo is not None:
+            w[todo] = task.cset.speeds((s0[todo][:, None] + th[todo] * H[todo][:, None]).ravel()
+                                       ).reshape(int(np.count_nonzero(todo)), th.shape[1], -1)
+        peak_round_kernel(np.ascontiguousarray(th), np.ascontiguousarray(w), x0, u0, kap, H, inv,
+                          centre, best_th, best_w, best_r, row, d, last)
         d *= 0.5
     return best_th, best_w
 

@@ -387,3 +387,84 @@ def _speed_kernel(th, B5, B4, C5, x, u0, u1, H, gw, wm, gdw, mdw, vmax, have, we
                 top = b
                 where[i] = tb
     return best, where, err
+
+
+@ahead
+@njit(cache=True)
+def peak_round_kernel(th, w, x0, u0, kap, H, inv, centre, best_th, best_w, best_r, row, d,
+                      last):
+    """One round of the speed-peak search of the solver (in place).
+
+    For segment ``i`` the ratios ``w sd inv`` at fractions ``th[i]`` (``sd`` of its
+    motion ``x0 + 2 u0 t + kap t²``, ``t = th H``; rows whose limit is infinite have
+    ``inv`` 0), the best of them kept in ``best_th``, ``best_w``, ``best_r`` (the first
+    one on ties; a sample with a NaN ratio never counts). Unless ``last``: ``row[i]`` (when
+    negative) becomes the row that peaks at the centre sample ``th[i, 0]``, and ``centre``
+    moves to the vertex of the parabola through that row's three samples, kept inside
+    their bracket and ``[0, 1]``.
+
+    Parameters
+    ----------
+    th : ndarray, shape (n, c)
+        Fractions of the segments (``c`` = 3: centre, centre - d, centre + d; or 1).
+    w : ndarray, shape (n, c, k)
+        The path's speed rows there.
+    x0, u0, kap, H : ndarray, shape (n,)
+        ``sd²`` at the segments' starts, the path acceleration there and its slope
+        (1/s², m/s² per m), the segments' lengths (m).
+    inv : ndarray, shape (k,)
+        Reciprocal speed limits (0 where infinite).
+    centre, best_th, best_r : ndarray, shape (n,)
+    best_w : ndarray, shape (n, k)
+    row : ndarray of int64, shape (n,)
+    d : float
+        The bracket's half-width (fraction of the segment).
+    last : bool
+    """
+    n, c, k = w.shape
+    r = np.empty((c, k))
+    for i in range(n):
+        cb = 0
+        rb = -np.inf
+        for j in range(c):
+            t = th[i, j] * H[i]
+            x = x0[i] + 2.0 * u0[i] * t + kap[i] * t * t
+            sq = 0.0 if x <= 0.0 else np.sqrt(x)
+            m = -np.inf
+            nan = False
+            for q in range(k):
+                r[j, q] = w[i, j, q] * sq * inv[q]
+                if r[j, q] != r[j, q]:
+                    nan = True
+                elif r[j, q] > m:
+                    m = r[j, q]
+            if not nan and m > rb:
+                rb = m
+                cb = j
+        if rb > best_r[i]:
+            best_th[i] = th[i, cb]
+            for q in range(k):
+                best_w[i, q] = w[i, cb, q]
+            best_r[i] = rb
+        if last:
+            continue
+        if row[i] < 0:
+            rw = 0
+            for q in range(k):
+                if r[0, q] != r[0, q]:
+                    rw = q
+                    break
+                if r[0, q] > r[0, rw]:
+                    rw = q
+            row[i] = rw
+        f0, f1, f2 = r[1, row[i]], r[0, row[i]], r[2, row[i]]
+        a_ = th[i, 1] - centre[i]
+        b_ = th[i, 2] - centre[i]
+        num = b_ * b_ * (f0 - f1) - a_ * a_ * (f2 - f1)
+        den = 2.0 * (b_ * (f0 - f1) - a_ * (f2 - f1))
+        off = 0.0
+        if den != 0.0:
+            off = num / den
+            if not np.isfinite(off):
+                off = 0.0
+        centre[i] = min(max(centre[i] + min(max(off, a_), b_), 0.0), 1.0)
