@@ -208,3 +208,34 @@ def test_matcher_reads_every_notation_of_the_table():
         args = list(good)
         args[k] = bad
         assert not m(tuple(args)), (k, bad)
+
+
+def test_first_use_from_several_threads_at_once():
+    """preshape._jit's hand-over to numba holds a lock: threads first calling different
+    kernels at the same moment all get their results (without it a thread could find numba
+    loaded but its kernel not made yet: "'NoneType' object is not callable")."""
+    code = """
+import threading
+from preshape import _jit
+ks = []
+for i in range(300):
+    ns = {}
+    exec(f"def k{i}(x):\\n    return x + {i}\\n", ns)
+    ks.append(_jit.njit(cache=False)(ns[f"k{i}"]))
+bar = threading.Barrier(4)
+out, errs = {}, []
+def run(j):
+    bar.wait()
+    try:
+        out[j] = ks[-1 - j](1.0)
+    except Exception as e:
+        errs.append(repr(e))
+th = [threading.Thread(target=run, args=(j,)) for j in range(4)]
+for t in th: t.start()
+for t in th: t.join()
+print(sorted(out.items()) == [(j, 300.0 - j) for j in range(4)], errs)
+"""
+    env = dict(os.environ, PRESHAPE_AHEAD="0")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=300)
+    assert out.stdout.strip() == "True []", out.stdout + out.stderr

@@ -11,17 +11,22 @@ cache are numba's own: only the moment numba is imported moves.
 
 Code run after numba's import can be registered with :func:`when_numba` (the CLI's
 "compiling" notice listens to numba's compile events from then on).
+
+The hand-over holds a lock: threads that first call kernels at the same moment wait for it
+(without it, a second thread could find numba loaded but its kernel not made yet).
 """
 
 from __future__ import annotations
 
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any
 
 _PENDING: list[_Kernel] = []
 _HOOKS: list[Callable[[], None]] = []
 _READY = False
+_LOCK = threading.RLock()   # re-entrant: numba's typing of a kernel can ask for another
 
 
 class _Kernel:
@@ -71,13 +76,14 @@ def njit(func: Callable[..., Any] | None = None, **options: Any) -> Any:
         return numba.njit(func, **options) if func is not None else numba.njit(**options)
 
     def make(f: Callable[..., Any]) -> Any:
-        if _READY:
-            import numba
+        with _LOCK:
+            if _READY:
+                import numba
 
-            return numba.njit(**options)(f)
-        kernel = _Kernel(f, options)
-        _PENDING.append(kernel)
-        return kernel
+                return numba.njit(**options)(f)
+            kernel = _Kernel(f, options)
+            _PENDING.append(kernel)
+            return kernel
 
     return make(func) if func is not None else make
 
@@ -95,9 +101,19 @@ def materialize(kernel: _Kernel) -> Any:
     numba dispatcher
         ``kernel``'s dispatcher.
     """
-    global _READY
     if kernel.real is not None:
         return kernel.real
+    with _LOCK:
+        if kernel.real is not None:          # made by another thread meanwhile
+            return kernel.real
+        _hand_over()
+    return kernel.real
+
+
+def _hand_over() -> None:
+    """:func:`materialize`'s work, under its lock: every pending kernel made a dispatcher,
+    the module globals rebound, the hooks run."""
+    global _READY
     import numba
     from numba.extending import typeof_impl
 
@@ -122,7 +138,6 @@ def materialize(kernel: _Kernel) -> Any:
     hooks, _HOOKS[:] = list(_HOOKS), []
     for hook in hooks:
         hook()
-    return kernel.real
 
 
 def numba_loaded() -> bool:
@@ -143,10 +158,13 @@ def when_numba(hook: Callable[[], None]) -> Callable[[], None]:
     callable
         Cancels ``hook`` if it has not run yet.
     """
-    if _READY:
+    with _LOCK:
+        now = _READY
+        if not now:
+            _HOOKS.append(hook)
+    if now:
         hook()
         return lambda: None
-    _HOOKS.append(hook)
 
     def cancel() -> None:
         if hook in _HOOKS:
