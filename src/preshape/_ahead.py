@@ -103,6 +103,10 @@ KERNELS: tuple[tuple[str, str, str], ...] = (
      "float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1], float64[::1], "
      "float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], boolean[::1], "
      "float64[:, :, ::1], boolean[::1], float64[::1], float64[:, ::1], int64[::1], boolean)"),
+    ("preshape.timeopt._probe", "peak_round_kernel",
+     "none(float64[:, ::1], float64[:, :, ::1], float64[::1], float64[::1], float64[::1], "
+     "float64[::1], float64[::1], float64[::1], float64[::1], float64[:, ::1], float64[::1], "
+     "int64[::1], float64, boolean)"),
     ("preshape.timeopt._problem", "limits_kernel",
      "Tuple((float64[:, ::1], float64[:, ::1], float64[::1], float64[::1]))(float64[:, ::1], "
      "float64[:, ::1], float64[:, ::1], boolean[:, ::1], float64[::1], int64[::1], float64[:, ::1], "
