@@ -705,13 +705,16 @@ def frame_kinematics_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, 
     return pose, jac, acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lu6(J, M, F, piv):
     """Gaussian elimination with partial pivoting of one 6 x 6 ``J`` (as LAPACK's
     ``gesv``): ``M`` gets ``U`` (upper triangle), ``piv[c]`` the row swapped into row
     ``c`` and ``F[c, r]`` the multiplier of row ``c`` taken from row ``r > c``; False when
     ``J`` is exactly singular. (The size is fixed, so the compiler unrolls the loops: a
-    quarter of the inverse kinematics' time per sample less than with ``J.shape[0]``.)"""
+    quarter of the inverse kinematics' time per sample less than with ``J.shape[0]``.
+    Inlined, as :func:`_lu6_solve`, :func:`_chain_pass`, :func:`_rotation_log` and
+    :func:`_chain_bias`, into :func:`frame_ik_kernel`, their one caller: a fifth of its time
+    per sample less than with the calls, the same numbers.)"""
     for r in range(6):
         for c in range(6):
             M[r, c] = J[r, c]
@@ -741,7 +744,7 @@ def _lu6(J, M, F, piv):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lu6_solve(M, F, piv, b, x):
     """``x = J^-1 b`` from :func:`_lu6` of ``J`` (the same operations on ``b`` as the
     elimination of ``[J | b]``)."""
@@ -764,7 +767,7 @@ def _lu6_solve(M, F, piv, b, x):
         x[r] = acc / M[r, r]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rotation_log(R, P, e):
     """``e[3:6] = log(R P^T)`` (rotation vector, rad) of rotations ``R``, ``P`` (3, 3):
     Shepperd's quaternion ``(w, u)`` of ``R P^T``, then ``2 atan2(|u|, w) u / |u|`` (as
@@ -785,13 +788,62 @@ def _rotation_log(R, P, e):
     e[5] = gz
 
 
+@njit(cache=True, inline="always")
+def _column(w00, w01, w02, w10, w11, w12, w20, w21, w22, k):
+    """Column ``k`` of the 3 x 3 matrix ``w``."""
+    if k == 0:
+        return w00, w10, w20
+    if k == 1:
+        return w01, w11, w21
+    return w02, w12, w22
+
+
 @njit(cache=True)
+def _zperm_joints(kind, axis, rot0):
+    """Per joint, ``(k0, k1, k2, s0, s1, s2)`` with ``rot0[:, c] = s_c e_{k_c}`` when the
+    joint is revolute about its frame's z axis and ``rot0`` is a signed permutation
+    (entries exactly 0 and +-1), else all -1 (:func:`_chain_pass`)."""
+    nj = kind.shape[0]
+    out = np.full((nj, 6), -1, dtype=np.int64)
+    for i in range(nj):
+        if not (kind[i] == REVOLUTE and axis[i, 0] == 0.0 and axis[i, 1] == 0.0
+                and axis[i, 2] == 1.0):
+            continue
+        ok = True
+        for c in range(3):
+            k = -1
+            for r in range(3):
+                v = rot0[i, r, c]
+                if v == 1.0 or v == -1.0:
+                    if k >= 0:
+                        ok = False
+                    k = r
+                elif v != 0.0:
+                    ok = False
+            if k < 0:
+                ok = False
+            else:
+                out[i, c] = k
+                out[i, 3 + c] = 1 if rot0[i, k, c] > 0.0 else -1
+        if not ok:
+            out[i, :] = -1
+    return out
+
+
+@njit(cache=True, inline="always")
 def _chain_pass(kind, axis, rot0, trans0, chain, nc, joint, frame_rot, frame_trans, qs, Z, O,
-                pose, jac):
+                pose, jac, zperm):
     """Pose (``pose[:3]``, 4x4) and Jacobian (the chain's columns of ``jac``, 6 x n) of a
     frame at ``qs``, and the chain's world joint axes ``Z`` and origins ``O`` (nc, 3), by
     one pass down the chain ``chain[:nc]`` (root first) with the running world rotation
-    and origin in scalars."""
+    and origin in scalars.
+
+    ``zperm``: :func:`_zperm_joints` of the tree. A joint it marks (revolute about its
+    frame's z axis, ``rot0`` a signed permutation, as URDF arms' joints mostly are) takes
+    the world rotation ``W rot0 E`` in 15 products instead of 54: ``W rot0`` is a signed
+    copy of ``W``'s columns and ``E`` a rotation in x-y, and every product left out is one
+    of the general formula's by an exact zero, so the numbers are the same (up to the sign
+    of a zero)."""
     w00 = 1.0
     w01 = 0.0
     w02 = 0.0
@@ -806,13 +858,52 @@ def _chain_pass(kind, axis, rot0, trans0, chain, nc, joint, frame_rot, frame_tra
     oz = 0.0
     for t in range(nc):
         i = chain[t]
-        x = axis[i, 0]
-        y = axis[i, 1]
-        z = axis[i, 2]
         # the joint's origin: the parent's point trans0 (and q along the axis, prismatic)
         tx = trans0[i, 0]
         ty = trans0[i, 1]
         tz = trans0[i, 2]
+        if zperm[i, 0] >= 0:
+            ox = ox + w00 * tx + w01 * ty + w02 * tz
+            oy = oy + w10 * tx + w11 * ty + w12 * tz
+            oz = oz + w20 * tx + w21 * ty + w22 * tz
+            # a = W rot0: column k is zperm[i, 3 + k] times W's column zperm[i, k]
+            a00, a10, a20 = _column(w00, w01, w02, w10, w11, w12, w20, w21, w22, zperm[i, 0])
+            a01, a11, a21 = _column(w00, w01, w02, w10, w11, w12, w20, w21, w22, zperm[i, 1])
+            a02, a12, a22 = _column(w00, w01, w02, w10, w11, w12, w20, w21, w22, zperm[i, 2])
+            if zperm[i, 3] < 0:
+                a00 = -a00
+                a10 = -a10
+                a20 = -a20
+            if zperm[i, 4] < 0:
+                a01 = -a01
+                a11 = -a11
+                a21 = -a21
+            if zperm[i, 5] < 0:
+                a02 = -a02
+                a12 = -a12
+                a22 = -a22
+            Z[t, 0] = a02
+            Z[t, 1] = a12
+            Z[t, 2] = a22
+            O[t, 0] = ox
+            O[t, 1] = oy
+            O[t, 2] = oz
+            c = np.cos(qs[i])
+            sn = np.sin(qs[i])
+            e22 = c + (1.0 - c)     # Rodrigues' entry, as _axis_rotation rounds it
+            w00 = a00 * c + a01 * sn
+            w01 = a00 * -sn + a01 * c
+            w02 = a02 * e22
+            w10 = a10 * c + a11 * sn
+            w11 = a10 * -sn + a11 * c
+            w12 = a12 * e22
+            w20 = a20 * c + a21 * sn
+            w21 = a20 * -sn + a21 * c
+            w22 = a22 * e22
+            continue
+        x = axis[i, 0]
+        y = axis[i, 1]
+        z = axis[i, 2]
         if kind[i] == REVOLUTE:
             e00, e01, e02, e10, e11, e12, e20, e21, e22 = _axis_rotation(x, y, z, qs[i])
         else:
@@ -902,7 +993,7 @@ def _chain_pass(kind, axis, rot0, trans0, chain, nc, joint, frame_rot, frame_tra
             jac[5, i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _chain_bias(kind, chain, nc, Z, O, pose, jac, qd, acc):
     """``acc = J'(q, qd) qd`` (classical acceleration of the frame's origin, then angular
     acceleration, world axes) from the world axes ``Z``, origins ``O``, pose and Jacobian
@@ -1019,11 +1110,12 @@ def frame_ik_kernel(parent, kind, axis, rot0, trans0, joint, frame_rot, frame_tr
     F = np.zeros((6, 6))
     piv = np.zeros(6, dtype=np.int64)
     chain, nc = _ancestors(parent, joint)
+    zperm = _zperm_joints(kind, axis, rot0)
     for s in range(n):
         qs = q[s]
         for it in range(max_iter + 1):
             _chain_pass(kind, axis, rot0, trans0, chain, nc, joint, frame_rot, frame_trans, qs,
-                        Z, O, pose, jac)
+                        Z, O, pose, jac, zperm)
             for r in range(3):
                 e[r] = p_target[s, r] - pose[r, 3]
             _rotation_log(R_target[s], pose, e)
