@@ -888,17 +888,17 @@ def _chain_pass(kind, axis, rot0, trans0, chain, nc, joint, frame_rot, frame_tra
             O[t, 0] = ox
             O[t, 1] = oy
             O[t, 2] = oz
-            c = np.cos(qs[i])
-            sn = np.sin(qs[i])
-            e22 = c + (1.0 - c)     # Rodrigues' entry, as _axis_rotation rounds it
-            w00 = a00 * c + a01 * sn
-            w01 = a00 * -sn + a01 * c
+            cq = np.cos(qs[i])
+            sq = np.sin(qs[i])
+            e22 = cq + (1.0 - cq)     # Rodrigues' entry, as _axis_rotation rounds it
+            w00 = a00 * cq + a01 * sq
+            w01 = a00 * -sq + a01 * cq
             w02 = a02 * e22
-            w10 = a10 * c + a11 * sn
-            w11 = a10 * -sn + a11 * c
+            w10 = a10 * cq + a11 * sq
+            w11 = a10 * -sq + a11 * cq
             w12 = a12 * e22
-            w20 = a20 * c + a21 * sn
-            w21 = a20 * -sn + a21 * c
+            w20 = a20 * cq + a21 * sq
+            w21 = a20 * -sq + a21 * cq
             w22 = a22 * e22
             continue
         x = axis[i, 0]
