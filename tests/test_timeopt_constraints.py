@@ -177,3 +177,61 @@ def test_acceleration_and_velocity_limits_agree_with_toppra():
     fine = np.interp(np.linspace(0, res.s.size - 1, 4 * (res.s.size - 1) + 1),
                      np.arange(res.s.size), res.s)
     assert res.duration == pytest.approx(toppra_duration(path, fine, cons)[1], rel=1e-3)
+
+
+def _peak_round_reference(th, w, x0, u0, kap, H, inv, centre, best_th, best_w, best_r, row, d, last):
+    """One round of the solver's speed-peak search in plain numpy (the arrays updated in place)."""
+    n = th.shape[0]
+    pick = np.arange(n)
+    t = th * H[:, None]
+    x = x0[:, None] + 2.0 * u0[:, None] * t + kap[:, None] * t * t
+    r = w * np.sqrt(np.maximum(x, 0.0))[:, :, None] * inv
+    rm = r.max(axis=2)
+    c = np.argmax(np.where(np.isnan(rm), -np.inf, rm), axis=1)
+    better = rm[pick, c] > best_r
+    best_th[:] = np.where(better, th[pick, c], best_th)
+    best_w[:] = np.where(better[:, None], w[pick, c], best_w)
+    best_r[:] = np.where(better, rm[pick, c], best_r)
+    if last:
+        return
+    first = row < 0
+    row[first] = np.argmax(r[:, 0], axis=1)[first]
+    f0, f1, f2 = r[pick, 1, row], r[pick, 0, row], r[pick, 2, row]
+    a_, b_ = th[:, 1] - centre, th[:, 2] - centre
+    with np.errstate(divide="ignore", invalid="ignore"):
+        num = b_ * b_ * (f0 - f1) - a_ * a_ * (f2 - f1)
+        den = 2.0 * (b_ * (f0 - f1) - a_ * (f2 - f1))
+        off = np.where((den != 0) & np.isfinite(num / den), num / den, 0.0)
+    centre[:] = np.minimum(np.maximum(centre + np.minimum(np.maximum(off, a_), b_), 0.0), 1.0)
+
+
+@pytest.mark.parametrize("last", [False, True])
+def test_peak_round_kernel_matches_numpy(last):
+    """The compiled round of the speed-peak search gives exactly what the numpy statement
+    of it gives, ties, rows without a limit, motions through zero and NaN rows included."""
+    from preshape.timeopt._probe import peak_round_kernel
+
+    rng = np.random.default_rng(7)
+    n, c, k = 40, 1 if last else 3, 4
+    centre = rng.uniform(0.0, 1.0, n)
+    th = (centre[:, None] if last else
+          np.stack([centre, np.maximum(centre - 0.1, 0.0), np.minimum(centre + 0.1, 1.0)], axis=1))
+    w = rng.uniform(0.0, 2.0, (n, c, k))
+    w[3] = 1.0                                  # ties between samples
+    w[4] = 1.0                                  # ... and between rows 1 and 3 (same limit)
+    w[4, :, 3] = 0.0
+    w[5, c - 1, 2] = np.nan                     # a NaN row sample
+    w[6, 0, 0] = np.nan
+    x0 = rng.uniform(-0.1, 1.0, n)              # some motions below zero (clipped)
+    u0, kap, H = rng.normal(size=n), rng.normal(size=n), rng.uniform(0.01, 0.1, n)
+    inv = np.array([0.5, 0.0, 0.5, 2.0])        # the second row has no limit
+    best_r = np.where(rng.uniform(size=n) < 0.3, rng.uniform(0.0, 2.0, n), -np.inf)
+    best_th, best_w = rng.uniform(size=n), rng.uniform(size=(n, k))
+    row = np.where(rng.uniform(size=n) < 0.5, -1, rng.integers(0, k, n)).astype(np.int64)
+    row[3:5] = -1
+    ours = [a.copy() for a in (centre, best_th, best_w, best_r, row)]
+    ref = [a.copy() for a in (centre, best_th, best_w, best_r, row)]
+    peak_round_kernel(th, w, x0, u0, kap, H, inv, *ours, 0.1, last)
+    _peak_round_reference(th, w, x0, u0, kap, H, inv, *ref, 0.1, last)
+    for a, b in zip(ours, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
