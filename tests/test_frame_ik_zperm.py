@@ -12,7 +12,7 @@ from preshape.robots import _rigid_body_kernels as K
 pin = pytest.importorskip("pinocchio")
 from preshape.robots.rigid_body import RigidBodyDynamics  # noqa: E402
 
-from test_tool_path_compiled import pinocchio_tool  # noqa: E402
+from test_tool_path_compiled import assert_ik_matches_pinocchio  # noqa: E402
 
 # signed permutations (proper rotations) and one general rotation
 PERMS = [np.eye(3), np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]),
@@ -69,21 +69,4 @@ def test_frame_inverse_kinematics_of_a_z_chain_against_pinocchio():
     rng = np.random.default_rng(909)
     pin.seed(9)
     model = z_chain(rng, perms=(0, 1, 0, 0, 1, 2))     # a UR-like arm, random lengths
-    dyn = RigidBodyDynamics.from_pinocchio(model)
-    n = 40
-    q_true = rng.uniform(-1.5, 1.5, (n, 6))
-    P, _, _ = pinocchio_tool(model, q_true, np.zeros((n, 6)))
-    q_start = q_true + rng.normal(scale=1e-3, size=(n, 6))
-    v = rng.normal(size=(n, 6))
-    dv = rng.normal(size=(n, 6))
-    q, dq, ddq, res, singular = dyn.frame_inverse_kinematics(
-        q_start, P[:, :3, 3], P[:, :3, :3], v, dv, "tool", min_steps=1, tol=1e-13)
-    assert singular == -1
-    assert res.max() <= 1e-13
-    np.testing.assert_allclose(q, q_true, atol=1e-9)
-    P2, J2, A2 = pinocchio_tool(model, q, dq)
-    assert np.abs(P2[:, :3, 3] - P[:, :3, 3]).max() <= 1e-12
-    scale = np.abs(v).max() + np.abs(dv).max()
-    np.testing.assert_allclose(np.einsum("nij,nj->ni", J2, dq), v, atol=1e-11 * scale)
-    np.testing.assert_allclose(np.einsum("nij,nj->ni", J2, ddq) + A2, dv,
-                               atol=1e-10 * (scale + np.abs(A2).max()))
+    assert_ik_matches_pinocchio(model, rng)

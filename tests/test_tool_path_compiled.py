@@ -47,15 +47,10 @@ def pinocchio_tool(model, q, qd):
     return np.array(P), np.array(J), np.array(A)
 
 
-@pytest.mark.parametrize("types", ["RRRRRR", "RPRRPR", "PRRRRP"])
-def test_frame_inverse_kinematics_against_pinocchio(types):
-    """Newton from a perturbed start reaches the pose of a random configuration; q' and q''
-    satisfy J q' = v and J q'' + J' q' = v' with Pinocchio's J and J' q'."""
-    rng = np.random.default_rng(404 + len(types) + types.count("P"))
-    pin.seed(11 + types.count("P"))
-    axes = {"R": [pin.JointModelRX(), pin.JointModelRY(), pin.JointModelRZ()],
-            "P": [pin.JointModelPX(), pin.JointModelPrismaticUnaligned(0.0, 0.6, 0.8)]}
-    model = random_chain(rng, [axes[c][k % len(axes[c])] for k, c in enumerate(types)])
+def assert_ik_matches_pinocchio(model, rng):
+    """Newton from a perturbed start reaches the pose of random configurations of ``model``
+    (six joints, frame "tool"); q' and q'' satisfy J q' = v and J q'' + J' q' = v' with
+    Pinocchio's J and J' q'."""
     dyn = RigidBodyDynamics.from_pinocchio(model)
     n = 40
     q_true = rng.uniform(-1.5, 1.5, (n, 6))
@@ -76,6 +71,18 @@ def test_frame_inverse_kinematics_against_pinocchio(types):
     np.testing.assert_allclose(np.einsum("nij,nj->ni", J2, dq), v, atol=1e-11 * scale)
     np.testing.assert_allclose(np.einsum("nij,nj->ni", J2, ddq) + A2, dv,
                                atol=1e-10 * (scale + np.abs(A2).max()))
+
+
+@pytest.mark.parametrize("types", ["RRRRRR", "RPRRPR", "PRRRRP"])
+def test_frame_inverse_kinematics_against_pinocchio(types):
+    """Newton from a perturbed start reaches the pose of a random configuration; q' and q''
+    satisfy J q' = v and J q'' + J' q' = v' with Pinocchio's J and J' q'."""
+    rng = np.random.default_rng(404 + len(types) + types.count("P"))
+    pin.seed(11 + types.count("P"))
+    axes = {"R": [pin.JointModelRX(), pin.JointModelRY(), pin.JointModelRZ()],
+            "P": [pin.JointModelPX(), pin.JointModelPrismaticUnaligned(0.0, 0.6, 0.8)]}
+    model = random_chain(rng, [axes[c][k % len(axes[c])] for k, c in enumerate(types)])
+    assert_ik_matches_pinocchio(model, rng)
 
 
 def test_frame_inverse_kinematics_refuses_other_trees_and_shapes():
